@@ -14,7 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.rotations import check_unit_quaternion, mat_from_quat, mat_from_rotvec, quat_from_mat, rotvec_from_mat
+from controllers.rotations import (
+    check_unit_quaternion,
+    mat_from_quat,
+    mat_from_rotvec,
+    quat_from_mat,
+    rotvec_from_mat,
+)
 
 
 def quintic_profile(t: float, duration: float) -> tuple[float, float, float]:
