@@ -1,0 +1,206 @@
+"""Adaptive virtual decomposition control (VDC) of a serial chain, paper Sec. IV, with a pluggable
+adaptation law: the natural adaptation law (VDC-NAL, eq. 31/48), Zhu's projection law (eqs. 8–9) or
+none (fixed parameters).
+
+Per control step (sample time ``dt``):
+1. CLIK (eq. 36) gives the required joint velocities q̇_r and their analytic derivative q̈_r
+   (or they are given directly, ``compute_joint``, as in the paper's 3-DoF joint-tracking example);
+2. ``vdc_recursion``: required velocities forward (eqs. 32–35), required net wrenches
+   ᴮF*_r = W φ̂ + K_B (V_r − V) (eq. 43), required wrenches backward (eqs. 41–42), joint torques
+   τ = Î_m q̈_r + k_a (q̇_r − q̇) + ϰᵀ ᴮF_r (eqs. 47, 49);
+3. every link estimate is updated with s = Wᵀ(V_r − V) (eq. 10) and every motor inertia with
+   s_a = q̈_r (q̇_r − q̇), by the adaptation law (its discrete form is the law's business).
+The torque of step k uses the estimates of step k; the update takes effect from step k+1.
+
+The Coriolis matrix is the skew-symmetric one (see ``controllers.rigid_body``), not the printed eq. (14).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.adaptation import AdaptationLaw, Estimator
+from controllers.chain import Chain
+from controllers.clik import CLIK, CLIKResult, gain_matrix
+from controllers.recursion import RecursionResult, vdc_recursion
+from controllers.rigid_body import check_physically_consistent, pseudo_inertia, spatial_mass_matrix
+from controllers.trajectory import CartesianTarget
+
+
+@dataclass
+class VDCDiagnostics:
+    """What the last step computed, for logging and for the stability bookkeeping."""
+
+    min_eig_L: np.ndarray  # (n,) λ_min(L̂_i) of the link estimates (> 0: physically consistent)
+    motor_inertia: np.ndarray  # (n,) Î_m
+    kappa: np.ndarray  # (n,) the NAL's dimensionless step c·max|d| of each link (0 for other laws)
+    recursion: RecursionResult
+    clik: CLIKResult | None
+
+
+class VDCController:
+    """VDC with an adaptation law. Gains default to the paper's exoskeleton values (Sec. V):
+    ξ = 25 I₆ (in the CLIK), K_Bi = 1.2 I₆, k_ai = 0.1, and the law's own gain (γ = γ_a = 10 for NAL).
+
+    ``phi0`` (n, 10): initial link estimates (must be physically consistent); ``motor_inertia0`` (n,).
+    ``adapt_motors``: whether the motor inertias are adapted too (eq. 48) or kept at ``motor_inertia0``.
+    """
+
+    def __init__(
+        self,
+        chain: Chain,
+        phi0: np.ndarray,
+        motor_inertia0: np.ndarray,
+        law: AdaptationLaw,
+        *,
+        K_B: float | np.ndarray = 1.2,
+        k_a: float | np.ndarray = 0.1,
+        dt: float = 1e-3,
+        clik: CLIK | None = None,
+        adapt_motors: bool = True,
+    ) -> None:
+        n = chain.n
+        phi0 = np.asarray(phi0, dtype=float)
+        if phi0.shape != (n, 10):
+            raise ValueError(f"phi0 must have shape ({n}, 10), one φ per link, got {phi0.shape}")
+        for i in range(n):
+            check_physically_consistent(phi0[i], f"phi0[{i}] ({chain.joint_names[i]})")
+        m0 = np.asarray(motor_inertia0, dtype=float)
+        if m0.shape != (n,) or not np.all(np.isfinite(m0)) or np.any(m0 <= 0.0):
+            raise ValueError(f"motor_inertia0 must be {n} positive numbers (kg·m²), got {motor_inertia0}")
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        K = np.asarray(K_B, dtype=float)
+        if K.ndim == 3:
+            if K.shape != (n, 6, 6):
+                raise ValueError(f"K_B per link must have shape ({n}, 6, 6), got {K.shape}")
+            self.K_B = np.array([gain_matrix(K[i], 6, f"K_B[{i}]") for i in range(n)])
+        else:
+            self.K_B = np.array([gain_matrix(K, 6, "K_B")] * n)
+        ka = np.broadcast_to(np.asarray(k_a, dtype=float), (n,)).copy()
+        if not np.all(np.isfinite(ka)) or np.any(ka <= 0.0):
+            raise ValueError(f"k_a must be > 0 (scalar or ({n},)), got {k_a}")
+        self.k_a = ka
+        self.chain = chain
+        self.law = law
+        self.dt = float(dt)
+        self.clik = clik if clik is not None else CLIK(chain)
+        self.adapt_motors = bool(adapt_motors)
+        self.bodies: list[Estimator] = [law.body_estimator(phi0[i]) for i in range(n)]
+        self.motors: list[Estimator] = [law.motor_estimator(float(m0[i])) for i in range(n)]
+        self._motor0 = m0
+        self.last: VDCDiagnostics | None = None
+
+    # -- state ---------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Restore the initial estimates (the controller's whole state)."""
+        for est in self.bodies + self.motors:
+            est.reset()
+        self.last = None
+
+    @property
+    def phi_hat(self) -> np.ndarray:
+        return np.array([est.phi for est in self.bodies])
+
+    @property
+    def motor_inertia_hat(self) -> np.ndarray:
+        if not self.adapt_motors:
+            return self._motor0.copy()
+        return np.array([float(est.phi[0]) for est in self.motors])
+
+    @property
+    def n_gains(self) -> int:
+        """Control gains (ξ 6 + K_B 6 per link + k_a per joint, diagonal entries) + adaptation gains."""
+        n = self.chain.n
+        n_motor_gain = (1 if self.law.n_gains(1) == 1 else n) if self.adapt_motors and self.law.n_gains(1) else 0
+        return 6 + 6 * n + n + self.law.n_gains(n) + n_motor_gain
+
+    @property
+    def n_bounds(self) -> int:
+        n = self.chain.n
+        n_motor = 2 * n if self.adapt_motors and self.law.n_bounds(1) else 0
+        return self.law.n_bounds(n) + n_motor
+
+    # -- control -------------------------------------------------------------------------------------
+    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:
+        """Task-space control: CLIK then VDC. Returns the joint torques (n,) and adapts."""
+        q = self.chain.check_q(q, "q")
+        qd = self.chain.check_q(qd, "qd")
+        ck = self.clik.compute(q, qd, target)
+        return self._step(q, qd, ck.qd_r, ck.qdd_r, ck)
+
+    def compute_joint(self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray) -> np.ndarray:
+        """Joint-space control with given required velocities/accelerations (e.g. q̇_r = q̇_d + λ(q_d − q))."""
+        c = self.chain
+        return self._step(c.check_q(q), c.check_q(qd, "qd"), c.check_q(qd_r, "qd_r"), c.check_q(qdd_r, "qdd_r"), None)
+
+    def _step(self, q, qd, qd_r, qdd_r, ck: CLIKResult | None) -> np.ndarray:
+        rec = vdc_recursion(
+            self.chain, q, qd, qd_r, qdd_r, self.phi_hat, self.motor_inertia_hat, self.K_B, self.k_a
+        )
+        for i, est in enumerate(self.bodies):
+            est.update(rec.s[i], self.dt)
+        if self.adapt_motors:
+            for i, est in enumerate(self.motors):
+                est.update(rec.s_motor[i : i + 1], self.dt)
+        self.last = VDCDiagnostics(
+            min_eig_L=np.array([est.min_eig for est in self.bodies]),
+            motor_inertia=self.motor_inertia_hat,
+            kappa=np.array([est.kappa for est in self.bodies]),
+            recursion=rec,
+            clik=ck,
+        )
+        return rec.tau
+
+
+def bregman_divergence(L: np.ndarray, L_hat: np.ndarray) -> float:
+    """D_F(L ‖ L̂) = log(|L̂|/|L|) + tr(L̂⁻¹ L) − 4 (eq. 24), the adaptive part of the accompanying function."""
+    _, logdet_hat = np.linalg.slogdet(L_hat)
+    _, logdet = np.linalg.slogdet(L)
+    return float(logdet_hat - logdet + np.trace(np.linalg.solve(L_hat, L)) - L.shape[0])
+
+
+def accompanying_functions(
+    controller: VDCController, phis_true: np.ndarray, motor_inertia_true: np.ndarray, gamma: float, gamma_a: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """ν_i of the links (eq. 44) and ν_ai of the joints (eq. 50) at the last step, given the true parameters
+    (known in simulation only): ½ eᵀ M e + γ D_F(L‖L̂) and ½ I_m (q̇_r − q̇)² + γ_a D_F(I_m‖Î_m), with
+    the 1×1 divergence D_F(a‖b) = log(b/a) + a/b − 1."""
+    if controller.last is None:
+        raise ValueError("no control step has been computed yet")
+    rec = controller.last.recursion
+    n = controller.chain.n
+    nu = np.empty(n)
+    nu_a = np.empty(n)
+    I_hat = controller.motor_inertia_hat
+    for i, est in enumerate(controller.bodies):
+        e = rec.V_r[i] - rec.V[i]
+        L = pseudo_inertia(phis_true[i])
+        nu[i] = 0.5 * e @ spatial_mass_matrix(phis_true[i]) @ e + gamma * bregman_divergence(L, pseudo_inertia(est.phi))
+        Im, Ih = float(motor_inertia_true[i]), float(I_hat[i])
+        nu_a[i] = 0.5 * Im * rec.joint_error[i] ** 2 + gamma_a * (np.log(Ih / Im) + Im / Ih - 1.0)
+    return nu, nu_a
+
+
+def virtual_power_flows(
+    controller: VDCController,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    phis_true: np.ndarray,
+    motor_inertia_true: np.ndarray,
+    F_ee: np.ndarray | None = None,
+) -> np.ndarray:
+    """Virtual power flows p = (V_r − V)ᵀ (F_r − F) (eq. 11) at the cutting points {T_0} … {T_n} of the last
+    step. The actual wrenches F need the actual accelerations and true parameters (simulation only):
+    they come from the same recursion run as inverse dynamics; ``F_ee`` is the actual end-effector wrench
+    on the environment in {T_n} (minus the human's push)."""
+    if controller.last is None:
+        raise ValueError("no control step has been computed yet")
+    rec = controller.last.recursion
+    n = controller.chain.n
+    zeros = np.zeros((n, 6, 6))
+    actual = vdc_recursion(controller.chain, q, qd, qd, qdd, phis_true, motor_inertia_true, zeros, np.zeros(n), F_ee)
+    return np.einsum("ij,ij->i", rec.V_r_T - rec.V_T, rec.F_r_T - actual.F_r_T)
