@@ -1,0 +1,413 @@
+"""ExoArm-v0: a 7-DoF upper-limb exoskeleton, worn by a simulated person, tracking Cartesian pose trajectories."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import utils
+from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.spaces import Box
+
+from controllers.rotations import orientation_error, quat_from_mat
+from exo_gym.human import HUMAN_MODES, Human, HumanConfig
+from exo_gym.low_level import LowLevelController
+from exo_gym.model import EXO_ARM_XML, arm_info, resolve_xml
+from exo_gym.observation import OBS_LAYOUT, OBSERVATION_STRUCTURE
+from exo_gym.task import PoseTrackingTask, TaskConfig
+
+DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
+    "trackbodyid": -1,
+    "distance": 2.2,
+    "azimuth": 135.0,
+    "elevation": -15.0,
+    "lookat": np.array([0.2, -0.1, 1.05]),
+}
+_BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+class ExoArmEnv(MujocoEnv, utils.EzPickle):
+    r"""
+    ## Description
+    An ABLE-like 7-DoF right-arm upper-limb exoskeleton (shoulder 3 DoF, elbow 1, wrist 3; joint axes z, z, z,
+    z, x, z, y in each joint's own frame, as in Hejrati & Mattila 2022) is worn by a simulated person whose
+    hand holds the handle at the end-effector. The exoskeleton must make the handle track a Cartesian pose
+    trajectory (position and orientation, quintic moves between reachable waypoints in front of the shoulder)
+    while the person's arm loads the links (payload drawn per episode from de Leva's tables) and the person
+    pushes on the handle with an unknown intent wrench (impedance toward the motion they intend, with
+    reaction lag or lead or an independent reach, plus 8–12 Hz tremor and 1–5 Hz noise). See
+    ``exo_gym.human`` and ``exo_gym.task``. Physics runs at 1 kHz (``timestep``), the agent at
+    1 / (``frame_skip`` × ``timestep``) (100 Hz by default).
+
+    ## Action Space
+    ``Box(-1, 1, (7,), float32)``: normalised joint torques. The torque applied is ``a × torque_limit`` (with
+    ``residual_scale`` set: ``a × residual_scale × torque_limit`` added to the low-level controller's torque),
+    the total clipped to the torque limits. **Actions outside [-1, 1] are clipped** to [-1, 1] (the clipped
+    action also enters the control cost); NaN or ±inf entries raise ``ValueError`` naming their indices.
+
+    | Num | Action (normalised torque)        | Min | Max | Name (actuator and joint in the XML) | Limit (N·m) |
+    |-----|-----------------------------------|-----|-----|--------------------------------------|-------------|
+    | 0   | shoulder flexion/extension        | -1  | 1   | shoulder_flexion                     | 40          |
+    | 1   | shoulder abduction/adduction      | -1  | 1   | shoulder_abduction                   | 40          |
+    | 2   | humeral rotation                  | -1  | 1   | humeral_rotation                     | 15          |
+    | 3   | elbow flexion                     | -1  | 1   | elbow_flexion                        | 20          |
+    | 4   | forearm pronation/supination      | -1  | 1   | forearm_pronation                    | 5           |
+    | 5   | wrist flexion/extension           | -1  | 1   | wrist_flexion                        | 5           |
+    | 6   | wrist radial/ulnar deviation      | -1  | 1   | wrist_deviation                      | 5           |
+
+    ## Observation Space
+    ``Box(-inf, inf, (39,), float64)``; ``exo_gym.ObservationLayout`` names the slices and ``split(obs)``
+    works on (39,) and (N, 39) arrays. All Cartesian quantities are of the ``handle`` site in the world frame.
+
+    | Num   | Observation                                                      | Unit              |
+    |-------|------------------------------------------------------------------|-------------------|
+    | 0–6   | qpos: joint angles (joints in the order of the action table)     | rad               |
+    | 7–13  | qvel: joint velocities                                           | rad/s             |
+    | 14–16 | target_pos: desired handle position p_d                          | m                 |
+    | 17–20 | target_quat: desired orientation, unit quaternion [w, x, y, z]   | –                 |
+    | 21–26 | target_twist: desired [v; ω]                                     | m/s, rad/s        |
+    | 27–32 | target_accel: desired [v̇; ω̇]                                    | m/s², rad/s²      |
+    | 33–35 | pose_error e_p = p_d − p                                         | m                 |
+    | 36–38 | pose_error e_o = η ε_d − η_d ε − ε_d × ε (paper eq. 38)          | – (‖e_o‖=sin θ/2) |
+
+    ## Rewards
+    ``reward = reward_pos + reward_ori + reward_ctrl``:
+    - *reward_pos* = −``pos_error_weight`` ‖e_p‖ (default weight 10, per metre),
+    - *reward_ori* = −``ori_error_weight`` ‖e_o‖ (default weight 1),
+    - *reward_ctrl* = −``ctrl_cost_weight`` ‖a‖² of the clipped normalised action (default 0.01).
+    Each term is in ``info`` as ``reward_<term>``, computed on the state after the step.
+
+    ## Info
+    ``reward_pos``, ``reward_ori``, ``reward_ctrl``, ``pos_error`` (‖e_p‖, m), ``ori_error`` (rotation angle
+    between desired and actual orientation, rad), ``is_success`` (both errors below the success thresholds),
+    ``unstable``, ``human_wrench`` ([f; n] in the world frame about the handle point, N and N·m, of the last
+    substep), ``torque`` (total joint torque applied in the last substep, N·m), ``low_level_torque``,
+    ``action_torque``, ``time`` (s). ``reset`` returns ``info["human"]`` (a summary of the drawn person) and
+    ``info["task"]``; the full draws are ``env.unwrapped.human.params`` and ``env.unwrapped.task.trajectory``.
+
+    ## Starting State
+    A joint configuration drawn uniformly in a comfortable sub-range of the limits (``exo_gym.task``) plus
+    U(−``reset_noise_scale``, ``reset_noise_scale``) on qpos and qvel. The trajectory's first waypoint is the
+    initial handle pose, so the initial pose error is zero.
+
+    ## Episode End
+    ### Termination
+    When the simulation diverges (NaN/inf in qpos, qvel or qacc, a joint speed above ``max_joint_velocity``,
+    or a MuJoCo BADQPOS/BADQVEL/BADQACC warning): the step stops, ``terminated=True``,
+    ``info["unstable"]=True`` and the last good (finite) observation is returned; call ``reset()``.
+    ### Truncation
+    The env truncates itself (``truncated=True``) when the simulated time reaches ``episode_duration``
+    (10 s). ``ExoArm-v0`` is registered with ``max_episode_steps=1000`` = 10 s / (10 × 0.001 s); if you change
+    ``frame_skip`` or ``timestep`` pass ``max_episode_steps`` too, e.g.
+    ``gym.make("ExoArm-v0", frame_skip=1, max_episode_steps=10_000)``.
+
+    ## Low-level controller
+    ``low_level_controller`` (``exo_gym.low_level.LowLevelController``): an object with ``reset()`` and
+    ``torque(observation) -> (7,) N·m``. At every physics substep the env builds the current observation,
+    calls ``torque``, adds the action torque, clips the sum to the limits, writes ``data.ctrl`` and steps
+    MuJoCo once; the human wrench is also recomputed every substep. ``reset()`` is called at the end of
+    ``env.reset()``. With ``residual_scale`` the action is a residual: ``ExoArmEnv(low_level_controller=vdc,
+    residual_scale=0.1)``.
+
+    ## Arguments
+    | Parameter               | Type       | Default                 | Description                                    |
+    |-------------------------|------------|-------------------------|------------------------------------------------|
+    | `xml_file`              | str        | bundled `exo_arm.xml`   | MJCF path (bare names: exo_gym/assets)         |
+    | `frame_skip`            | int        | `10`                    | physics substeps per `step()` (≥ 1)            |
+    | `timestep`              | float      | `0.001`                 | MuJoCo timestep (s, > 0)                       |
+    | `default_camera_config` | dict       | `DEFAULT_CAMERA_CONFIG` | free-camera settings for rendering             |
+    | `reset_noise_scale`     | float      | `0.01`                  | initial qpos/qvel noise half-width (≥ 0)       |
+    | `pos_error_weight`      | float      | `10`                    | weight of _reward_pos_ (≥ 0)                   |
+    | `ori_error_weight`      | float      | `1`                     | weight of _reward_ori_ (≥ 0)                   |
+    | `ctrl_cost_weight`      | float      | `0.01`                  | weight of _reward_ctrl_ (≥ 0)                  |
+    | `episode_duration`      | float      | `10`                    | simulated seconds per episode (> 0)            |
+    | `human`                 | str        | `"intent"`              | `"intent"`, `"passive"` (payload) or `"none"`  |
+    | `human_options`         | dict       | `None`                  | overrides of `exo_gym.human.HumanConfig`       |
+    | `task_options`          | dict       | `None`                  | overrides of `exo_gym.task.TaskConfig`         |
+    | `success_pos_threshold` | float      | `0.02`                  | m, for `is_success`                            |
+    | `success_ori_threshold` | float      | `0.05`                  | rad, for `is_success`                          |
+    | `max_joint_velocity`    | float      | `100`                   | rad/s above which a step counts as unstable    |
+    | `low_level_controller`  | object     | `None`                  | see *Low-level controller*                     |
+    | `residual_scale`        | float/None | `None`                  | None: action = torque; (0, 1]: residual scale  |
+    | `render_mode`, `width`, `height`, `camera_id`, `camera_name` | | | as in Gymnasium's MujocoEnv   |
+
+    ## Version History
+    * v0: Initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"]}
+
+    def __init__(
+        self,
+        xml_file: str = EXO_ARM_XML,
+        frame_skip: int = 10,
+        timestep: float = 0.001,
+        default_camera_config: dict[str, Any] | None = None,
+        reset_noise_scale: float = 0.01,
+        pos_error_weight: float = 10.0,
+        ori_error_weight: float = 1.0,
+        ctrl_cost_weight: float = 0.01,
+        episode_duration: float = 10.0,
+        human: str = "intent",
+        human_options: dict[str, Any] | None = None,
+        task_options: dict[str, Any] | None = None,
+        success_pos_threshold: float = 0.02,
+        success_ori_threshold: float = 0.05,
+        max_joint_velocity: float = 100.0,
+        low_level_controller: LowLevelController | None = None,
+        residual_scale: float | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if default_camera_config is None:
+            default_camera_config = DEFAULT_CAMERA_CONFIG
+        utils.EzPickle.__init__(
+            self, xml_file, frame_skip, timestep, default_camera_config, reset_noise_scale, pos_error_weight,
+            ori_error_weight, ctrl_cost_weight, episode_duration, human, human_options, task_options,
+            success_pos_threshold, success_ori_threshold, max_joint_velocity, low_level_controller,
+            residual_scale, **kwargs,
+        )  # fmt: skip
+        if isinstance(frame_skip, bool) or not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
+            raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
+        for name, value, strict in (
+            ("timestep", timestep, True),
+            ("episode_duration", episode_duration, True),
+            ("success_pos_threshold", success_pos_threshold, True),
+            ("success_ori_threshold", success_ori_threshold, True),
+            ("max_joint_velocity", max_joint_velocity, True),
+            ("reset_noise_scale", reset_noise_scale, False),
+            ("pos_error_weight", pos_error_weight, False),
+            ("ori_error_weight", ori_error_weight, False),
+            ("ctrl_cost_weight", ctrl_cost_weight, False),
+        ):
+            ok = isinstance(value, int | float | np.number) and np.isfinite(value)
+            if not ok or not (value > 0 if strict else value >= 0):
+                raise ValueError(f"{name} must be a finite number {'> 0' if strict else '>= 0'}, got {value!r}")
+        if human not in HUMAN_MODES:
+            raise ValueError(f"human must be one of {HUMAN_MODES}, got {human!r}")
+        if residual_scale is not None and not (
+            isinstance(residual_scale, int | float) and np.isfinite(residual_scale) and 0.0 < residual_scale <= 1.0
+        ):
+            raise ValueError(f"residual_scale must be None or a number in (0, 1], got {residual_scale!r}")
+        if low_level_controller is not None and not (
+            callable(getattr(low_level_controller, "torque", None))
+            and callable(getattr(low_level_controller, "reset", None))
+        ):
+            raise ValueError("low_level_controller must have reset() and torque(observation) -> (7,) N·m")
+        try:
+            human_config = HumanConfig(**(human_options or {}))
+            task_config = TaskConfig(episode_duration=float(episode_duration), **(task_options or {}))
+        except TypeError as e:
+            raise ValueError(f"unknown human_options/task_options key: {e}") from e
+
+        self._reset_noise_scale = float(reset_noise_scale)
+        self._pos_error_weight = float(pos_error_weight)
+        self._ori_error_weight = float(ori_error_weight)
+        self._ctrl_cost_weight = float(ctrl_cost_weight)
+        self._episode_duration = float(episode_duration)
+        self._success_pos_threshold = float(success_pos_threshold)
+        self._success_ori_threshold = float(success_ori_threshold)
+        self._max_joint_velocity = float(max_joint_velocity)
+        self.low_level_controller = low_level_controller
+        self.residual_scale = None if residual_scale is None else float(residual_scale)
+
+        observation_space = Box(low=-np.inf, high=np.inf, shape=(OBS_LAYOUT.size,), dtype=np.float64)
+        MujocoEnv.__init__(
+            self,
+            resolve_xml(xml_file),
+            int(frame_skip),
+            observation_space=observation_space,
+            default_camera_config=default_camera_config,
+            **kwargs,
+        )
+        self.model.opt.timestep = float(timestep)
+        self.metadata = {
+            "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
+            "render_fps": int(np.round(1.0 / self.dt)),
+        }
+        self.observation_structure = dict(OBSERVATION_STRUCTURE)
+
+        self.arm = arm_info(self.model)
+        if self.model.nu != 7 or self.model.nq != 7 or self.model.nv != 7:
+            raise ValueError(f"ExoArmEnv needs a 7-joint, 7-actuator model, got nq={self.model.nq}, nu={self.model.nu}")
+        self.torque_limits = self.arm.torque_limits
+        self._action_scale = self.torque_limits * (1.0 if self.residual_scale is None else self.residual_scale)
+        self._site = self.arm.site_id
+        self._site_body = self.arm.site_body_id
+        self._n_episode_substeps = int(round(self._episode_duration / float(timestep)))
+
+        self.task = PoseTrackingTask(self.model, self._site, task_config)
+        self.human = Human(self.model, human, human_config)
+
+        self._nsub = 0
+        self._diverged = False
+        self._vel6 = np.zeros(6)
+        self._zero7 = np.zeros(7)
+        self._human_wrench = np.zeros(6)
+        self._torque = np.zeros(7)
+        self._ll_torque = np.zeros(7)
+        self._last_obs = np.zeros(OBS_LAYOUT.size)
+
+    # ------------------------------------------------------------------------------------------------
+    def _set_action_space(self) -> Box:
+        self.action_space = Box(low=-1.0, high=1.0, shape=(self.model.nu,), dtype=np.float32)
+        return self.action_space
+
+    @property
+    def time(self) -> float:
+        """Simulated time since reset (s), substep count × timestep."""
+        return self._nsub * self.model.opt.timestep
+
+    def handle_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current handle position and unit quaternion [w, x, y, z] (world)."""
+        return self.data.site_xpos[self._site].copy(), quat_from_mat(self.data.site_xmat[self._site].reshape(3, 3))
+
+    def handle_twist(self) -> np.ndarray:
+        """Current handle twist [v; ω] (world frame, at the handle point)."""
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site, self._vel6, 0)
+        return np.concatenate([self._vel6[3:], self._vel6[:3]])
+
+    def _obs_from(self, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+        tgt = self.task.target(self.time)
+        return np.concatenate(
+            [
+                self.data.qpos,
+                self.data.qvel,
+                tgt.pos,
+                tgt.quat,
+                tgt.twist,
+                tgt.accel,
+                tgt.pos - pos,
+                orientation_error(tgt.quat, quat),
+            ]
+        )
+
+    def _get_obs(self) -> np.ndarray:
+        return self._obs_from(*self.handle_pose())
+
+    def _state_ok(self) -> bool:
+        d = self.data
+        return bool(
+            np.all(np.isfinite(d.qpos))
+            and np.all(np.isfinite(d.qvel))
+            and np.all(np.isfinite(d.qacc))
+            and np.max(np.abs(d.qvel)) <= self._max_joint_velocity
+        )
+
+    def _warning_count(self) -> int:
+        return int(sum(self.data.warning[w].number for w in _BAD_WARNINGS))
+
+    def _substep(self, action_torque: np.ndarray) -> bool:
+        """One physics step. Kinematics of the current state are up to date on entry and on exit."""
+        m, d = self.model, self.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return False
+        pos, quat = self.handle_pose()
+        if self.low_level_controller is not None:
+            ll = np.asarray(self.low_level_controller.torque(self._obs_from(pos, quat)), dtype=np.float64)
+            if ll.shape != (m.nu,):
+                raise ValueError(f"low_level_controller.torque must return shape ({m.nu},), got {ll.shape}")
+            if not np.all(np.isfinite(ll)):
+                return False
+        else:
+            ll = self._zero7
+        total = np.clip(ll + action_torque, -self.torque_limits, self.torque_limits)
+        d.ctrl[:] = total
+        wrench = self.human.wrench(self.time, pos, quat, self.handle_twist())
+        d.qfrc_applied[:] = 0.0
+        if self.human.mode == "intent":
+            mujoco.mj_applyFT(m, d, wrench[:3], wrench[3:], pos, self._site_body, d.qfrc_applied)
+        self._ll_torque, self._torque, self._human_wrench = ll, total, wrench
+        warnings_before = self._warning_count()
+        mujoco.mj_step2(m, d)
+        self._nsub += 1
+        if not self._state_ok() or self._warning_count() != warnings_before:
+            return False
+        mujoco.mj_step1(m, d)
+        return self._warning_count() == warnings_before and self._state_ok()
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.model.nu,):
+            raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
+        bad = np.flatnonzero(~np.isfinite(a))
+        if bad.size:
+            raise ValueError(f"action has non-finite entries at indices {bad.tolist()}: {a[bad].tolist()}")
+        a = np.clip(a, -1.0, 1.0)
+        stable = not self._diverged
+        if stable:
+            action_torque = a * self._action_scale
+            for _ in range(self.frame_skip):
+                stable = self._substep(action_torque)
+                if not stable:
+                    break
+        if stable:
+            obs = self._get_obs()
+            self._last_obs = obs
+        else:
+            self._diverged = True
+            obs = self._last_obs.copy()
+        reward, info = self._reward(obs, a)
+        info["unstable"] = not stable
+        terminated = not stable
+        truncated = stable and self._nsub >= self._n_episode_substeps
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, info
+
+    def _reward(self, obs: np.ndarray, a: np.ndarray) -> tuple[float, dict[str, Any]]:
+        e_p = obs[OBS_LAYOUT.pos_error]
+        e_o = obs[OBS_LAYOUT.ori_error]
+        pos_err = float(np.linalg.norm(e_p))
+        eo = float(np.linalg.norm(e_o))
+        ori_err = 2.0 * float(np.arcsin(min(1.0, eo)))
+        reward_pos = -self._pos_error_weight * pos_err
+        reward_ori = -self._ori_error_weight * eo
+        reward_ctrl = -self._ctrl_cost_weight * float(np.dot(a, a))
+        info = {
+            "reward_pos": reward_pos,
+            "reward_ori": reward_ori,
+            "reward_ctrl": reward_ctrl,
+            "pos_error": pos_err,
+            "ori_error": ori_err,
+            "is_success": bool(pos_err < self._success_pos_threshold and ori_err < self._success_ori_threshold),
+            "human_wrench": self._human_wrench.copy(),
+            "torque": self._torque.copy(),
+            "low_level_torque": self._ll_torque.copy(),
+            "action_torque": a * self._action_scale,
+            "time": self.time,
+        }
+        return reward_pos + reward_ori + reward_ctrl, info
+
+    def reset_model(self) -> np.ndarray:
+        rng = self.np_random
+        self._nsub = 0
+        self._diverged = False
+        self._human_wrench = np.zeros(6)
+        self._torque = np.zeros(7)
+        self._ll_torque = np.zeros(7)
+        s = self._reset_noise_scale
+        lo, hi = self.model.jnt_range.T
+        qpos = np.clip(self.task.sample_qpos(rng) + rng.uniform(-s, s, size=self.model.nq), lo, hi)
+        qvel = rng.uniform(-s, s, size=self.model.nv)
+        self.task.reset(rng, qpos)
+        duration = self._episode_duration
+        self.human.reset(
+            rng,
+            desired=self.task.target,
+            plan_own_reach=lambda g: self.task.draw_waypoints(g, qpos, duration)[0],
+        )
+        self.data.qfrc_applied[:] = 0.0
+        self.set_state(qpos, qvel)  # mj_forward: kinematics current
+        obs = self._get_obs()
+        self._last_obs = obs
+        return obs
+
+    def _get_reset_info(self) -> dict[str, Any]:
+        return {"human": self.human.params.summary(), "task": self.task.summary(), "time": 0.0}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = super().reset(seed=seed, options=options)
+        if self.low_level_controller is not None:
+            self.low_level_controller.reset()
+        return obs, info

@@ -1,0 +1,117 @@
+"""The pose-tracking task (dm_control style: an object the env composes).
+
+At reset the task draws reachable handle waypoints: joint configurations inside a comfortable sub-range of
+the joint limits (each one a bounded joint-space step from the previous one), mapped to handle poses by
+forward kinematics in a scratch ``MjData``, so every target is reachable and the straight-line/geodesic
+moves between them stay in the workspace. Waypoint 0 is the initial handle pose, so the initial pose error
+is zero. ``controllers.trajectory.PoseTrajectory`` joins them with quintic moves and short holds covering
+the whole episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from controllers.rotations import quat_from_mat
+from controllers.trajectory import CartesianTarget, PoseTrajectory
+
+#: Comfortable joint sub-range (deg) from which configurations are drawn (inside DESIGN.md's limits).
+COMFORT_RANGE_DEG = np.array(
+    [[10.0, 80.0], [5.0, 50.0], [-40.0, 30.0], [30.0, 110.0], [-50.0, 50.0], [-30.0, 30.0], [-10.0, 15.0]]
+)
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    episode_duration: float = 10.0
+    move_time_range: tuple[float, float] = (1.5, 3.0)
+    hold_time_range: tuple[float, float] = (0.2, 0.8)
+    max_joint_step_deg: float = 35.0
+    min_forward_x: float = 0.10  # every waypoint's handle is at least this far in front of the shoulder (m)
+    shoulder_pos: tuple[float, float, float] = (0.0, 0.0, 1.4)
+
+    def __post_init__(self) -> None:
+        lo, hi = self.move_time_range
+        if not (0.0 < lo <= hi):
+            raise ValueError(f"move_time_range must be 0 < lo <= hi seconds, got {self.move_time_range}")
+        lo, hi = self.hold_time_range
+        if not (0.0 <= lo <= hi):
+            raise ValueError(f"hold_time_range must be 0 <= lo <= hi seconds, got {self.hold_time_range}")
+        if not self.episode_duration > 0.0:
+            raise ValueError(f"episode_duration must be > 0 s, got {self.episode_duration}")
+
+
+class PoseTrackingTask:
+    """Draws waypoints at ``reset`` and gives the desired handle motion ``target(t)``."""
+
+    def __init__(self, model: mujoco.MjModel, site_id: int, config: TaskConfig | None = None) -> None:
+        self.model = model
+        self.site_id = site_id
+        self.config = config or TaskConfig()
+        self._scratch = mujoco.MjData(model)
+        nq = model.nq
+        comfort = np.radians(COMFORT_RANGE_DEG[:nq]) if nq == 7 else model.jnt_range.copy()
+        # Never outside the model's own limits.
+        lim = model.jnt_range
+        self.comfort_range = np.stack(
+            [np.maximum(comfort[:, 0], lim[:, 0]), np.minimum(comfort[:, 1], lim[:, 1])], axis=1
+        )
+        self.trajectory: PoseTrajectory | None = None
+        self.waypoint_qpos: np.ndarray | None = None
+
+    # --- forward kinematics in the scratch data -------------------------------------------------
+    def handle_pose(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        d = self._scratch
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(self.model, d)
+        return d.site_xpos[self.site_id].copy(), quat_from_mat(d.site_xmat[self.site_id].reshape(3, 3))
+
+    def sample_qpos(self, rng: np.random.Generator, previous: np.ndarray | None = None) -> np.ndarray:
+        """A comfortable configuration whose handle is in front of the shoulder (rejection sampling)."""
+        lo, hi = self.comfort_range.T
+        step = np.radians(self.config.max_joint_step_deg)
+        q = lo
+        for _ in range(100):
+            if previous is None:
+                q = rng.uniform(lo, hi)
+            else:
+                q = np.clip(previous + rng.uniform(-step, step, size=lo.shape), lo, hi)
+            pos, _ = self.handle_pose(q)
+            if pos[0] - self.config.shoulder_pos[0] >= self.config.min_forward_x:
+                return q
+        return q
+
+    def draw_waypoints(
+        self, rng: np.random.Generator, q0: np.ndarray, duration: float
+    ) -> tuple[PoseTrajectory, np.ndarray]:
+        """Waypoints starting at the handle pose of ``q0``, quintic moves and holds covering ``duration``."""
+        cfg = self.config
+        qs = [np.asarray(q0, dtype=float).copy()]
+        moves: list[float] = []
+        holds: list[float] = []
+        t = 0.0
+        while t < duration or len(qs) < 2:
+            qs.append(self.sample_qpos(rng, qs[-1]))
+            moves.append(float(rng.uniform(*cfg.move_time_range)))
+            holds.append(float(rng.uniform(*cfg.hold_time_range)))
+            t += moves[-1] + holds[-1]
+        poses = [self.handle_pose(q) for q in qs]
+        traj = PoseTrajectory(
+            np.array([p for p, _ in poses]), np.array([r for _, r in poses]), np.array(moves), np.array(holds)
+        )
+        return traj, np.array(qs)
+
+    def reset(self, rng: np.random.Generator, q0: np.ndarray) -> None:
+        self.trajectory, self.waypoint_qpos = self.draw_waypoints(rng, q0, self.config.episode_duration)
+
+    def target(self, t: float) -> CartesianTarget:
+        if self.trajectory is None:
+            raise RuntimeError("call reset() before target()")
+        return self.trajectory.sample(t)
+
+    def summary(self) -> dict[str, float | int]:
+        assert self.trajectory is not None
+        return {"n_waypoints": int(self.trajectory.positions.shape[0]), "duration": float(self.trajectory.duration)}
