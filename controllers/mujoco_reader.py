@@ -153,3 +153,36 @@ def torque_limits(model: Any) -> np.ndarray:
         if model.actuator_ctrllimited[a]:
             lim[j] = gear * float(np.max(np.abs(model.actuator_ctrlrange[a])))
     return lim
+
+
+def max_rel_error_vs_mj_inverse(model: Any, n_states: int = 50, seed: int = 0, ee_site: str | None = None) -> float:
+    """Largest relative difference max|τ_VDC − τ_MuJoCo| / max|τ_MuJoCo| over random states.
+
+    VDC runs with the true parameters read from ``model`` (jointless bodies merged, armature as motor
+    inertia), V_r = V and q̈_r = q̈; MuJoCo's reference is ``mj_inverse`` on a copy of the model with
+    passive forces (damping, springs, friction loss), contacts and joint limits switched off, since VDC
+    models none of them. Random states: q uniform in [−π, π], q̇ ~ N(0, 2²), q̈ ~ N(0, 5²).
+    """
+    import copy
+
+    from controllers.recursion import inverse_dynamics
+
+    mj = _mujoco()
+    m = copy.deepcopy(model)
+    m.dof_damping[:] = 0.0
+    m.dof_frictionloss[:] = 0.0
+    m.jnt_stiffness[:] = 0.0
+    m.opt.disableflags |= mj.mjtDisableBit.mjDSBL_CONTACT | mj.mjtDisableBit.mjDSBL_LIMIT
+    data = mj.MjData(m)
+    chain = chain_from_mujoco(m, ee_site)
+    phis, Im = link_parameters(m), motor_inertias(m)
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(n_states):
+        q, qd, qdd = rng.uniform(-np.pi, np.pi, chain.n), rng.normal(0, 2, chain.n), rng.normal(0, 5, chain.n)
+        data.qpos[:], data.qvel[:], data.qacc[:] = q, qd, qdd
+        mj.mj_inverse(m, data)
+        tau = inverse_dynamics(chain, q, qd, qdd, phis, Im)
+        ref = data.qfrc_inverse
+        worst = max(worst, float(np.max(np.abs(tau - ref)) / max(float(np.max(np.abs(ref))), 1e-12)))
+    return worst

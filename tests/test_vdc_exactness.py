@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from controllers.chain import forward_kinematics, geometric_jacobian, geometric_jacobian_derivative
-from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
+from controllers.mujoco_reader import chain_from_mujoco, link_parameters, max_rel_error_vs_mj_inverse, motor_inertias
 from controllers.recursion import inverse_dynamics, vdc_recursion
 
 
@@ -40,7 +40,8 @@ def random_chain_xml(rng: np.random.Generator, n: int) -> str:
             child = f'<body name="payload{i}" pos="{vec(0.1)}" euler="{vec(0.5)}">{inertial()}</body>'
         body = (
             f'<body name="link{i}" pos="{vec(0.2)}" euler="{vec(0.5)}">'
-            f'<joint name="j{i}" type="hinge" axis="{vec(1.0)}" pos="{vec(0.05)}" armature="{rng.uniform(0, 0.05):.4f}"/>'
+            f'<joint name="j{i}" type="hinge" axis="{vec(1.0)}" pos="{vec(0.05)}"'
+            f' armature="{rng.uniform(0, 0.05):.4f}"/>'
             f"{inertial()}{child}{body}</body>"
         )
     return (
@@ -49,30 +50,11 @@ def random_chain_xml(rng: np.random.Generator, n: int) -> str:
     )
 
 
-def max_rel_error_vs_mj_inverse(model: mujoco.MjModel, rng: np.random.Generator, n_states: int = 20) -> float:
-    model.dof_damping[:] = 0.0
-    model.dof_frictionloss[:] = 0.0
-    model.jnt_stiffness[:] = 0.0
-    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_LIMIT
-    data = mujoco.MjData(model)
-    chain = chain_from_mujoco(model)
-    phis, Im = link_parameters(model), motor_inertias(model)
-    worst = 0.0
-    for _ in range(n_states):
-        q, qd, qdd = rng.uniform(-np.pi, np.pi, chain.n), rng.normal(0, 2, chain.n), rng.normal(0, 5, chain.n)
-        data.qpos[:], data.qvel[:], data.qacc[:] = q, qd, qdd
-        mujoco.mj_inverse(model, data)
-        tau = inverse_dynamics(chain, q, qd, qdd, phis, Im)
-        ref = data.qfrc_inverse
-        worst = max(worst, float(np.max(np.abs(tau - ref)) / max(np.max(np.abs(ref)), 1e-12)))
-    return worst
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_random_chain_matches_mj_inverse(seed: int) -> None:
     rng = np.random.default_rng(seed)
     model = mujoco.MjModel.from_xml_string(random_chain_xml(rng, n=int(rng.integers(2, 8))))
-    assert max_rel_error_vs_mj_inverse(model, rng) <= 1e-9
+    assert max_rel_error_vs_mj_inverse(model, n_states=20, seed=seed) <= 1e-9
 
 
 @pytest.mark.parametrize("asset", ["exo_arm.xml", "rrr.xml"])
@@ -80,7 +62,7 @@ def test_bundled_models_match_mj_inverse(asset: str) -> None:
     from exo_gym.model import ASSETS_DIR
 
     model = mujoco.MjModel.from_xml_path(str(ASSETS_DIR / asset))
-    assert max_rel_error_vs_mj_inverse(model, np.random.default_rng(1)) <= 1e-9
+    assert max_rel_error_vs_mj_inverse(model, n_states=20, seed=1) <= 1e-9
 
 
 def test_wrong_parameters_are_detected() -> None:
