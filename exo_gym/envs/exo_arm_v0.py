@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import mujoco
@@ -24,7 +25,11 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "elevation": -15.0,
     "lookat": np.array([0.2, -0.1, 1.05]),
 }
-_BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQACC)
+_BAD_WARNINGS = (
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+)
 
 
 class ExoArmEnv(MujocoEnv, utils.EzPickle):
@@ -287,20 +292,19 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
 
     def _state_ok(self) -> bool:
         d = self.data
-        return bool(
-            np.all(np.isfinite(d.qpos))
-            and np.all(np.isfinite(d.qvel))
-            and np.all(np.isfinite(d.qacc))
-            and np.max(np.abs(d.qvel)) <= self._max_joint_velocity
-        )
+        # A sum is NaN/inf iff some entry is (inf - inf = NaN); one reduction per array is cheap.
+        total = float(d.qpos.sum()) + float(d.qacc.sum())
+        vmax = float(np.abs(d.qvel).max())
+        return math.isfinite(total) and math.isfinite(vmax) and vmax <= self._max_joint_velocity
 
     def _warning_count(self) -> int:
-        return int(sum(self.data.warning[w].number for w in _BAD_WARNINGS))
+        w = self.data.warning
+        return w[_BAD_WARNINGS[0]].number + w[_BAD_WARNINGS[1]].number + w[_BAD_WARNINGS[2]].number
 
     def _substep(self, action_torque: np.ndarray) -> bool:
         """One physics step. Kinematics of the current state are up to date on entry and on exit."""
         m, d = self.model, self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
             return False
         pos, quat = self.handle_pose()
         if self.low_level_controller is not None:
@@ -321,7 +325,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
         warnings_before = self._warning_count()
         mujoco.mj_step2(m, d)
         self._nsub += 1
-        if not self._state_ok() or self._warning_count() != warnings_before:
+        if not self._state_ok():
             return False
         mujoco.mj_step1(m, d)
         return self._warning_count() == warnings_before and self._state_ok()
