@@ -47,8 +47,8 @@
     <geom name="torso" class="skin" fromto="0 0.19 1.38 0 0.19 0.95" size="0.14" rgba="0.30 0.40 0.60 1"/>
     <geom name="head" type="sphere" class="skin" pos="0 0.19 1.62" size="0.10"/>
     <geom name="neck" class="skin" fromto="0 0.19 1.40 0 0.19 1.52" size="0.05"/>
-    <geom name="frame_post" class="exo" fromto="-0.22 -0.12 0.0 -0.22 -0.12 1.55" size="0.035"/>
-    <geom name="frame_arm" class="exo" fromto="-0.22 -0.12 1.55 0 -0.12 1.55" size="0.03"/>
+    <geom name="backplate" type="box" class="exo" pos="-0.17 0.17 1.2" size="0.03 0.16 0.22"/>
+    <geom name="shoulder_mount" class="exo" fromto="-0.17 0.0 1.4 -0.02 0.0 1.52" size="0.025"/>
 
     <!-- joint 1: shoulder flexion/extension, body z = world -y -->
     <body name="shoulder_flex_link" pos="0 0 1.4" xyaxes="1 0 0 0 0 1">

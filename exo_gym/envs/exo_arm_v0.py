@@ -20,10 +20,10 @@ from exo_gym.task import PoseTrackingTask, TaskConfig
 
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
     "trackbodyid": -1,
-    "distance": 2.2,
-    "azimuth": 135.0,
-    "elevation": -15.0,
-    "lookat": np.array([0.2, -0.1, 1.05]),
+    "distance": 2.0,
+    "azimuth": -150.0,
+    "elevation": -12.0,
+    "lookat": np.array([0.2, 0.0, 1.1]),
 }
 _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQPOS),
