@@ -25,7 +25,7 @@ from controllers.adaptation import AdaptationLaw, Estimator
 from controllers.chain import Chain
 from controllers.clik import CLIK, CLIKResult, gain_matrix
 from controllers.recursion import RecursionResult, vdc_recursion
-from controllers.rigid_body import check_physically_consistent, pseudo_inertia, spatial_mass_matrix
+from controllers.rigid_body import check_physically_consistent, spatial_mass_matrix
 from controllers.trajectory import CartesianTarget
 
 
@@ -155,32 +155,26 @@ class VDCController:
         return rec.tau
 
 
-def bregman_divergence(L: np.ndarray, L_hat: np.ndarray) -> float:
-    """D_F(L ‖ L̂) = log(|L̂|/|L|) + tr(L̂⁻¹ L) − 4 (eq. 24), the adaptive part of the accompanying function."""
-    _, logdet_hat = np.linalg.slogdet(L_hat)
-    _, logdet = np.linalg.slogdet(L)
-    return float(logdet_hat - logdet + np.trace(np.linalg.solve(L_hat, L)) - L.shape[0])
-
-
 def accompanying_functions(
-    controller: VDCController, phis_true: np.ndarray, motor_inertia_true: np.ndarray, gamma: float, gamma_a: float
+    controller: VDCController, phis_true: np.ndarray, motor_inertia_true: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """ν_i of the links (eq. 44) and ν_ai of the joints (eq. 50) at the last step, given the true parameters
-    (known in simulation only): ½ eᵀ M e + γ D_F(L‖L̂) and ½ I_m (q̇_r − q̇)² + γ_a D_F(I_m‖Î_m), with
-    the 1×1 divergence D_F(a‖b) = log(b/a) + a/b − 1."""
+    (known in simulation only): ½ eᵀ M e + γ D_F(L‖L̂) and ½ I_m (q̇_r − q̇)² + γ_a D_F(I_m‖Î_m).
+
+    (Eq. 50 prints the divergence weight as 1/(2γ_a); for the cancellation with eq. 48 it must be γ_a, as in
+    eq. 29. The adaptive parts come from each estimator's ``accompanying``.)"""
     if controller.last is None:
         raise ValueError("no control step has been computed yet")
     rec = controller.last.recursion
     n = controller.chain.n
     nu = np.empty(n)
     nu_a = np.empty(n)
-    I_hat = controller.motor_inertia_hat
     for i, est in enumerate(controller.bodies):
         e = rec.V_r[i] - rec.V[i]
-        L = pseudo_inertia(phis_true[i])
-        nu[i] = 0.5 * e @ spatial_mass_matrix(phis_true[i]) @ e + gamma * bregman_divergence(L, pseudo_inertia(est.phi))
-        Im, Ih = float(motor_inertia_true[i]), float(I_hat[i])
-        nu_a[i] = 0.5 * Im * rec.joint_error[i] ** 2 + gamma_a * (np.log(Ih / Im) + Im / Ih - 1.0)
+        nu[i] = 0.5 * e @ spatial_mass_matrix(phis_true[i]) @ e + est.accompanying(phis_true[i])
+        Im = float(motor_inertia_true[i])
+        adaptive = controller.motors[i].accompanying(np.array([Im])) if controller.adapt_motors else 0.0
+        nu_a[i] = 0.5 * Im * rec.joint_error[i] ** 2 + adaptive
     return nu, nu_a
 
 

@@ -1,0 +1,116 @@
+"""Baselines on the same chain, both with nominal (wrong) parameters, so adaptation has something to beat.
+
+Both track a joint reference (q_r, q̇_r, q̈_r) obtained by integrating the same CLIK (eq. 36) *on the
+reference* (q̇_r = J(q_r)⁺ (χ̇_d + ξ e(q_r)), the classic kinematic inversion), started at the measured q on
+the first call after ``reset``:
+
+* ``PDGravityController``: τ = Ĝ(q) + K_p (q_r − q) + K_d (q̇_r − q̇), K_d = 2 ζ √(K_p M̂_ii(q_pref));
+* ``ComputedTorqueController``: τ = M̂(q) (q̈_r + K_d (q̇_r − q̇) + K_p (q_r − q)) + ĥ(q, q̇) with
+  K_p = ω², K_d = 2 ζ ω per joint, M̂ and ĥ from the nominal parameters (Newton–Euler, the same recursion
+  as VDC's).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from controllers.chain import Chain
+from controllers.clik import CLIK
+from controllers.recursion import inverse_dynamics
+from controllers.rigid_body import check_physically_consistent, min_eig_pseudo_inertia
+from controllers.trajectory import CartesianTarget
+
+
+def mass_matrix(chain: Chain, phis: np.ndarray, motor_inertia: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """M(q) (n×n) from the recursion, one column per unit acceleration with gravity and velocity off."""
+    flat = dataclasses.replace(chain, gravity_up=np.zeros(3))
+    n = chain.n
+    zero = np.zeros(n)
+    return np.column_stack([inverse_dynamics(flat, q, zero, np.eye(n)[j], phis, motor_inertia) for j in range(n)])
+
+
+class _ReferenceTracker:
+    """Shared part: nominal parameters, the CLIK-integrated joint reference, bookkeeping."""
+
+    def __init__(self, chain: Chain, phi_nominal: np.ndarray, motor_inertia_nominal: np.ndarray, dt: float,
+                 clik: CLIK | None) -> None:
+        phi_nominal = np.asarray(phi_nominal, dtype=float)
+        if phi_nominal.shape != (chain.n, 10):
+            raise ValueError(f"phi_nominal must have shape ({chain.n}, 10), got {phi_nominal.shape}")
+        for i in range(chain.n):
+            check_physically_consistent(phi_nominal[i], f"phi_nominal[{i}]")
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        self.chain = chain
+        self.phis = phi_nominal
+        self.motor_inertia = np.asarray(motor_inertia_nominal, dtype=float)
+        self.dt = float(dt)
+        self.clik = clik if clik is not None else CLIK(chain)
+        self.q_r: np.ndarray | None = None
+        self.qd_r = np.zeros(chain.n)
+
+    def reset(self) -> None:
+        self.q_r = None
+        self.qd_r = np.zeros(self.chain.n)
+
+    @property
+    def phi_hat(self) -> np.ndarray:
+        return self.phis.copy()
+
+    @property
+    def min_eig_L(self) -> float:
+        return min(min_eig_pseudo_inertia(p) for p in self.phis)
+
+    def _reference(self, q: np.ndarray, target: CartesianTarget) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.q_r is None:
+            self.q_r = q.copy()
+        ck = self.clik.compute(self.q_r, self.qd_r, target)
+        q_r = self.q_r.copy()
+        self.qd_r = ck.qd_r
+        self.q_r = self.q_r + self.dt * ck.qd_r
+        return q_r, ck.qd_r, ck.qdd_r
+
+
+class PDGravityController(_ReferenceTracker):
+    """Joint PD on the CLIK reference plus nominal gravity compensation."""
+
+    def __init__(self, chain: Chain, phi_nominal: np.ndarray, motor_inertia_nominal: np.ndarray, *,
+                 kp: float | np.ndarray = 300.0, zeta: float = 0.7, dt: float = 1e-3,
+                 clik: CLIK | None = None) -> None:
+        super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik)
+        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (chain.n,)).copy()
+        if np.any(self.kp <= 0.0) or not (zeta > 0.0):
+            raise ValueError(f"kp must be > 0 and zeta > 0, got kp={kp}, zeta={zeta}")
+        Md = np.diag(mass_matrix(chain, self.phis, self.motor_inertia, self.clik.q_preferred))
+        self.kd = 2.0 * zeta * np.sqrt(self.kp * Md)
+        self.n_gains = 6 + 2 * chain.n
+        self.n_bounds = 0
+
+    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:
+        q, qd = self.chain.check_q(q), self.chain.check_q(qd, "qd")
+        q_r, qd_r, _ = self._reference(q, target)
+        zero = np.zeros(self.chain.n)
+        gravity = inverse_dynamics(self.chain, q, zero, zero, self.phis, self.motor_inertia)
+        return gravity + self.kp * (q_r - q) + self.kd * (qd_r - qd)
+
+
+class ComputedTorqueController(_ReferenceTracker):
+    """Computed-torque (inverse-dynamics) control with nominal parameters."""
+
+    def __init__(self, chain: Chain, phi_nominal: np.ndarray, motor_inertia_nominal: np.ndarray, *,
+                 omega: float = 20.0, zeta: float = 1.0, dt: float = 1e-3, clik: CLIK | None = None) -> None:
+        super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik)
+        if not (omega > 0.0 and zeta > 0.0):
+            raise ValueError(f"omega and zeta must be > 0, got omega={omega}, zeta={zeta}")
+        self.kp = np.full(chain.n, omega**2)
+        self.kd = np.full(chain.n, 2.0 * zeta * omega)
+        self.n_gains = 6 + 2 * chain.n
+        self.n_bounds = 0
+
+    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:
+        q, qd = self.chain.check_q(q), self.chain.check_q(qd, "qd")
+        q_r, qd_r, qdd_r = self._reference(q, target)
+        qdd_cmd = qdd_r + self.kd * (qd_r - qd) + self.kp * (q_r - q)
+        return inverse_dynamics(self.chain, q, qd, qdd_cmd, self.phis, self.motor_inertia)
