@@ -15,6 +15,11 @@ def skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (several times faster than ``np.cross`` on single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def check_unit_quaternion(q: np.ndarray, name: str = "quaternion") -> np.ndarray:
     """Return ``q`` as a float array of shape (4,) or raise ValueError if it is not a unit quaternion."""
     q = np.asarray(q, dtype=float)
@@ -117,4 +122,4 @@ def orientation_error(quat_d: np.ndarray, quat: np.ndarray) -> np.ndarray:
         quat_d = -quat_d
     eta_d, eps_d = quat_d[0], quat_d[1:]
     eta, eps = quat[0], quat[1:]
-    return eta * eps_d - eta_d * eps - np.cross(eps_d, eps)
+    return eta * eps_d - eta_d * eps - cross3(eps_d, eps)

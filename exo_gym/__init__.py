@@ -10,6 +10,12 @@ from exo_gym.observation import OBS_LAYOUT, OBSERVATION_STRUCTURE, ObservationLa
 # 10 s episodes at the default 100 Hz agent rate (frame_skip=10, timestep=0.001).
 if "ExoArm-v0" not in registry:
     register(id="ExoArm-v0", entry_point="exo_gym.envs.exo_arm_v0:ExoArmEnv", max_episode_steps=1000)
+if "ExoArmResidual-v0" not in registry:
+    register(
+        id="ExoArmResidual-v0",
+        entry_point="exo_gym.envs.exo_arm_residual_v0:ExoArmResidualEnv",
+        max_episode_steps=1000,
+    )
 
 __all__ = [
     "EXO_ARM_XML",

@@ -1,0 +1,47 @@
+# Hyperparameters for residual RL on ExoArmResidual-v0 (VDC-NAL underneath), rl-baselines3-zoo style:
+# one section per algorithm; keys are SB3 constructor arguments except n_timesteps, policy, normalize
+# (VecNormalize of the observations; rewards are left unnormalised) and n_envs.
+sac:
+  n_timesteps: 60000
+  policy: MlpPolicy
+  learning_rate: 3.0e-4
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.95
+  tau: 0.02
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  use_sde: false
+  policy_kwargs: {net_arch: [256, 256]}
+  normalize: true
+td3:
+  n_timesteps: 60000
+  policy: MlpPolicy
+  learning_rate: 1.0e-3
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 2000
+  gamma: 0.95
+  tau: 0.005
+  train_freq: 1
+  gradient_steps: 1
+  action_noise: {type: normal, sigma: 0.1}
+  policy_kwargs: {net_arch: [256, 256]}
+  normalize: true
+ppo:
+  n_timesteps: 200000
+  policy: MlpPolicy
+  n_envs: 2
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.95
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  log_std_init: -2.0
+  policy_kwargs: {net_arch: [256, 256]}
+  normalize: true

@@ -1,0 +1,98 @@
+"""ExoArmResidual-v0: residual RL on top of VDC-NAL, which runs inside the env at every 1 kHz physics substep."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import utils
+from gymnasium.spaces import Box
+
+from exo_gym.control import CONTROLLER_NAMES, ControllerAdapter, make_controller, min_eig_L
+from exo_gym.envs.exo_arm_v0 import ExoArmEnv
+from exo_gym.observation import OBS_LAYOUT
+
+
+class ExoArmResidualEnv(ExoArmEnv):
+    r"""
+    ## Description
+    ExoArm-v0 (see ``ExoArmEnv``) with a stability-guaranteed adaptive controller as the low-level layer:
+    VDC with the natural adaptation law (Hejrati & Mattila 2022) and the paper's gains (ξ = 25 I₆,
+    K_Bi = 1.2, k_ai = 0.1, γ = γ_a = 10) runs at every physics substep (1 kHz) and tracks the task's pose
+    trajectory on its own; the agent acts at 100 Hz (``frame_skip=10``) and adds a *residual torque*. The
+    VDC's parameter estimates persist across substeps and agent steps and are reset with the episode.
+    With a zero action the env is exactly VDC-NAL alone (tested to round-off).
+
+    ## Action Space
+    ``Box(-1, 1, (7,), float32)``: the residual torque is ``a × residual_scale × torque_limit`` (default
+    ``residual_scale=0.1``, i.e. at most 10 % of each joint's limit), added to the VDC torque; the sum is
+    clipped to the torque limits. Out-of-range actions are clipped to [-1, 1]; NaN/inf raise ``ValueError``.
+    A small scale keeps an untrained or bad agent from undoing the VDC's tracking, and keeps exploration noise
+    (SAC's initial entropy) from shaking the arm: the residual can only shape, not replace, the controller.
+
+    ## Observation Space
+    The 39 numbers of ExoArm-v0 (``ObservationLayout``); with ``observe_vdc_torque=True`` followed by the
+    VDC torque of the last substep divided by the torque limits (7 more, total 46). The default is False:
+    the VDC torque is a deterministic function of the state and of the adaptation state, and the agent does
+    not need it to learn a feedforward correction; it is there for experiments.
+
+    ## Rewards, Episode End, Starting State
+    As ExoArm-v0. ``info`` adds ``vdc_torque`` (N·m), ``residual_torque`` (N·m) and ``min_eig_L`` (the
+    smallest eigenvalue of the VDC's link pseudo-inertia estimates, > 0: physically consistent).
+
+    ## Arguments
+    All of ExoArm-v0's, plus:
+
+    | Parameter            | Type  | Default     | Description                                                  |
+    |----------------------|-------|-------------|--------------------------------------------------------------|
+    | `residual_scale`     | float | `0.1`       | residual torque as a fraction of the torque limits, (0, 1]   |
+    | `controller`         | str   | `"vdc-nal"` | the low-level controller (any of ``CONTROLLER_NAMES``)       |
+    | `controller_backend` | str   | `"fast"`    | "fast" (numba) or "reference" (numpy)                        |
+    | `controller_kwargs`  | dict  | `None`      | gains for ``exo_gym.control.make_controller``                |
+    | `observe_vdc_torque` | bool  | `False`     | append the normalised VDC torque to the observation          |
+
+    ## Version History
+    * v0: Initial release.
+    """
+
+    def __init__(
+        self,
+        residual_scale: float = 0.1,
+        frame_skip: int = 10,
+        controller: str = "vdc-nal",
+        controller_backend: str = "fast",
+        controller_kwargs: dict[str, Any] | None = None,
+        observe_vdc_torque: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        if controller not in CONTROLLER_NAMES:
+            raise ValueError(f"controller must be one of {CONTROLLER_NAMES}, got {controller!r}")
+        if "low_level_controller" in kwargs:
+            raise ValueError("ExoArmResidual-v0 builds its own low-level controller; use controller=… instead")
+        super().__init__(frame_skip=frame_skip, residual_scale=residual_scale, **kwargs)
+        utils.EzPickle.__init__(
+            self, residual_scale, frame_skip, controller, controller_backend, controller_kwargs,
+            observe_vdc_torque, **kwargs,
+        )  # fmt: skip
+        self.controller = make_controller(
+            controller, self.model, backend=controller_backend, **(controller_kwargs or {})
+        )
+        self.low_level_controller = ControllerAdapter(self.controller)
+        self.observe_vdc_torque = bool(observe_vdc_torque)
+        if self.observe_vdc_torque:
+            size = OBS_LAYOUT.size + self.model.nu
+            self.observation_space = Box(low=-np.inf, high=np.inf, shape=(size,), dtype=np.float64)
+            self.observation_structure = {**self.observation_structure, "vdc_torque": self.model.nu}
+
+    def _get_obs(self) -> np.ndarray:
+        obs = super()._get_obs()
+        if self.observe_vdc_torque:
+            return np.concatenate([obs, self._ll_torque / self.torque_limits])
+        return obs
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = super().step(action)
+        info["vdc_torque"] = info["low_level_torque"]
+        info["residual_torque"] = info["action_torque"]
+        info["min_eig_L"] = min_eig_L(self.controller)
+        return obs, reward, terminated, truncated, info
