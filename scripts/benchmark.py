@@ -1,0 +1,193 @@
+"""Timing benchmarks, all in ONE process on the bundled 7-DoF exoskeleton model (exo_gym/assets/exo_arm.xml).
+
+    python scripts/benchmark.py            # table
+    python scripts/benchmark.py --json     # {"controller_step_us": ..., "mj_step_us": ..., ...}
+
+Measured: ``mj_step`` of the model, one full controller step (kinematics, CLIK, forward/backward recursion, all
+link and motor NAL updates) of the reference numpy ``VDCController`` and of the numba ``FastVDCController``
+(after compilation / cache load, which is timed separately as ``numba_compile_s``), and the ratio
+controller_step_us / mj_step_us. Each figure is the median over ``--repeats`` blocks of ``--steps`` calls
+(time.perf_counter). The controller is timed on a recorded closed-loop sequence of states and targets, so
+the timed loop contains only the controller call.
+
+Structure: one ``bench_*`` function per figure returning a dict; ``main(argv)`` collects them. More benchmarks
+(e.g. env throughput of ExoArmResidual-v0 vs Pusher-v5) can be added as further ``bench_*`` functions and
+registered in ``BENCHMARKS``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from exo_gym.model import ASSETS_DIR
+
+MODEL_PATH = ASSETS_DIR / "exo_arm.xml"
+EE_SITE = "handle"
+
+
+def _median_us(fn: Callable[[], None], steps: int, repeats: int) -> float:
+    """Median over ``repeats`` of the mean time per call (µs) of ``steps`` calls of ``fn``."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            fn()
+        times.append((time.perf_counter() - t0) / steps * 1e6)
+    return statistics.median(times)
+
+
+def bench_mj_step(steps: int = 5000, repeats: int = 7) -> dict:
+    """mj_step of the exo model (no control input), µs per step."""
+    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    step = mujoco.mj_step
+
+    def run() -> None:
+        step(model, data)
+
+    for _ in range(200):
+        run()
+    return {"mj_step_us": _median_us(run, steps, repeats), "timestep_s": float(model.opt.timestep)}
+
+
+def _closed_loop_inputs(n_steps: int, seed: int = 0):
+    """A reproducible closed-loop sequence (q, q̇, target) on the exo model: a quintic pose trajectory through
+    random reachable waypoints, tracked by the reference VDC-NAL controller in MuJoCo."""
+    from controllers.adaptation import NaturalAdaptationLaw
+    from controllers.chain import forward_kinematics
+    from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
+    from controllers.rotations import quat_from_mat
+    from controllers.trajectory import PoseTrajectory
+    from controllers.vdc import VDCController
+
+    model = mujoco.MjModel.from_xml_path(str(MODEL_PATH))
+    data = mujoco.MjData(model)
+    chain = chain_from_mujoco(model, EE_SITE)
+    phi, Im = link_parameters(model), motor_inertias(model)
+    rng = np.random.default_rng(seed)
+    mid, half = 0.5 * (chain.lower + chain.upper), 0.5 * (chain.upper - chain.lower)
+    qs = [mid + 0.3 * half * rng.uniform(-1, 1, chain.n) for _ in range(3)]
+    kins = [forward_kinematics(chain, q) for q in qs]
+    traj = PoseTrajectory(np.array([k.p_ee for k in kins]), np.array([quat_from_mat(k.R_ee) for k in kins]),
+                          [1.0, 1.0], [0.1, 0.1])
+    ctrl = VDCController(chain, phi, Im, NaturalAdaptationLaw(100.0))
+    data.qpos[:] = qs[0]
+    mujoco.mj_forward(model, data)
+    seq = []
+    for k in range(n_steps):
+        target = traj.sample(k * model.opt.timestep)
+        q, qd = data.qpos.copy(), data.qvel.copy()
+        seq.append((q, qd, target))
+        data.ctrl[:] = ctrl.compute(q, qd, target)
+        mujoco.mj_step(model, data)
+    return chain, phi, Im, seq
+
+
+def bench_controller(steps: int = 1000, repeats: int = 7, reference_steps: int = 100, law: str = "nal") -> dict:
+    """One controller step (µs) of the fast and the reference controller on the same closed-loop inputs."""
+    from controllers import fast
+    from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
+
+    laws = {"nal": lambda: NaturalAdaptationLaw(100.0), "projection": lambda: ProjectionLaw(1.0), "fixed": FixedLaw}
+    t0 = time.perf_counter()
+    fast.warm_up()
+    compile_s = time.perf_counter() - t0
+    chain, phi, Im, seq = _closed_loop_inputs(max(steps, reference_steps))
+    result = {"law": law, "numba_compile_s": compile_s}
+    for backend, n_calls, key in (("fast", steps, "controller_step_us"), ("reference", reference_steps,
+                                                                            "reference_step_us")):
+        ctrl = fast.make_vdc_controller(chain, phi, Im, laws[law](), backend=backend)
+        it = iter(())
+
+        def run(ctrl=ctrl, n_calls=n_calls) -> None:
+            nonlocal it
+            try:
+                q, qd, target = next(it)
+            except StopIteration:
+                ctrl.reset()
+                it = iter(seq[:n_calls])
+                q, qd, target = next(it)
+            ctrl.compute(q, qd, target)
+
+        for _ in range(min(n_calls, 50)):
+            run()
+        result[key] = _median_us(run, n_calls, repeats)
+    return result
+
+
+def bench_fast_kernel(steps: int = 2000, repeats: int = 7) -> dict:
+    """The numba kernel alone (no Python wrapper) on one state, to separate kernel from call overhead."""
+    from controllers import fast
+    from controllers.adaptation import NaturalAdaptationLaw
+
+    chain, phi, Im, seq = _closed_loop_inputs(10)
+    ctrl = fast.FastVDCController(chain, phi, Im, NaturalAdaptationLaw(100.0))
+    q, qd, t = seq[5]
+    out = np.empty(fast.out_size(chain.n))
+    args = (q, qd, t.pos, t.quat, t.twist, t.accel, ctrl._C, ctrl._G, ctrl._S, ctrl._Wk, ctrl._X, out)
+    kernel = fast.task_step
+
+    def run() -> None:
+        kernel(*args)
+
+    run()
+    return {"fast_kernel_call_us": _median_us(run, steps, repeats)}
+
+
+BENCHMARKS: dict[str, Callable[..., dict]] = {
+    "mj_step": bench_mj_step,
+    "controller": bench_controller,
+    "fast_kernel": bench_fast_kernel,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    parser.add_argument("--steps", type=int, default=1000, help="controller calls per timed block")
+    parser.add_argument("--repeats", type=int, default=7, help="timed blocks (the median is reported)")
+    parser.add_argument("--law", choices=["nal", "projection", "fixed"], default="nal")
+    parser.add_argument("--only", nargs="*", choices=sorted(BENCHMARKS), help="run only these benchmarks")
+    args = parser.parse_args(argv)
+
+    res: dict = {}
+    selected = args.only or list(BENCHMARKS)
+    if "mj_step" in selected:
+        res.update(bench_mj_step(steps=5 * args.steps, repeats=args.repeats))
+    if "controller" in selected:
+        res.update(bench_controller(steps=args.steps, repeats=args.repeats, law=args.law))
+    if "fast_kernel" in selected:
+        res.update(bench_fast_kernel(steps=2 * args.steps, repeats=args.repeats))
+    if "controller_step_us" in res and "mj_step_us" in res:
+        res["controller_over_mj_step"] = res["controller_step_us"] / res["mj_step_us"]
+        res["reference_over_fast"] = res["reference_step_us"] / res["controller_step_us"]
+    if args.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    print(f"model: {MODEL_PATH.name}   (median of {args.repeats} repeats)")
+    labels = {
+        "mj_step_us": "mj_step [µs]",
+        "controller_step_us": f"fast controller step, {res.get('law', '')} [µs]",
+        "fast_kernel_call_us": "  of which numba kernel call [µs]",
+        "reference_step_us": "reference numpy controller step [µs]",
+        "numba_compile_s": "numba compile / cache load [s]",
+        "controller_over_mj_step": "controller_step / mj_step",
+        "reference_over_fast": "reference / fast",
+    }
+    for key, label in labels.items():
+        if key in res:
+            print(f"  {label:<42s} {res[key]:10.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
