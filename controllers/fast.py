@@ -13,17 +13,20 @@ preallocated float64 arrays (no allocation inside the kernel):
 * ``G`` (GW,): global constants (gravity, ξ, damping, null-space gain, law, c = dt/γ, ρ, ...);
 * ``S`` (n, SW): the controller state (φ̂, the NAL factor F with L̂ = F Fᵀ, Zhu's θ̂, Î_m);
 * ``Wk`` (n+1, WW), ``X`` (XW,): work arrays;
-* ``out``: a fresh 1-D array per step holding τ, q̇_r, q̈_r, e, κ, the motor κ, Î_m and φ̂ after the update
-  (``FastDiagnostics`` views it; λ_min(L̂) is computed lazily from the φ̂ snapshot only when read).
+* ``out``: a fresh 1-D array per step holding τ, q̇_r, q̈_r, e, a κ bound, the motor κ, Î_m, φ̂ after the update
+  and c M of every body (``FastDiagnostics`` views it; λ_min(L̂) and κ are computed lazily, only when read).
 
 Differences from the reference that change only round-off:
 
 * CLIK: q̇_r = z + Jᵀ A⁻¹ (y − J z) and q̈_r = ż + J̇ᵀ w + Jᵀ A⁻¹ (ẏ − J̇ z − J ż − Ȧ w), w = A⁻¹ (y − J z),
   A = J Jᵀ + λ² 1 — the reference's J⁺ / N / J̇⁺ / Ṅ expressions multiplied out, with two Cholesky solves
   instead of an explicit 6×6 inverse;
-* NAL: the 4×4 symmetric eigendecomposition of Fᵀ S F is a cyclic Jacobi solver. Its eigenvectors may differ
-  from LAPACK's in sign and order, so the factor F differs by an orthogonal matrix, but L̂⁺ = F U e^{c d} Uᵀ Fᵀ
-  (and hence φ̂) does not depend on that choice (see ``adaptation.nal_exp_step_factor``).
+* NAL: F⁺ = F exp(c M / 2), M = Fᵀ S F, with a scaling-and-squaring Taylor series for the 4×4 exponential
+  instead of the eigendecomposition F U diag(exp(c d / 2)). The factor differs from the reference's by an
+  orthogonal matrix, but L̂⁺ = F exp(c M) Fᵀ (and hence φ̂) is the same (see ``adaptation.nal_exp_step_factor``).
+  κ = c·max|eig(M)| is not needed for the step: the kernel stores c M and ``last.kappa`` computes κ on access;
+  the kernel only decides the κ > 1 warning, from the bound c‖M‖_F and, when that exceeds 1, an exact 4×4 cyclic
+  Jacobi eigensolver (measured: the Jacobi on every body cost ~0.5 µs per body, the Taylor series ~0.2 µs).
 
 Not provided (use the reference controller): per-estimator objects (``bodies``/``motors``), the full
 ``RecursionResult``/``CLIKResult`` in ``last`` (so no ``accompanying_functions``/``virtual_power_flows``).
@@ -73,20 +76,21 @@ X_A, X_LC, X_E, X_Y, X_YD, X_B, X_W1, X_CV, X_T1, X_T2 = 0, 36, 72, 78, 84, 90, 
 X_R, X_P, X_W, X_V, X_T9, X_Q, X_QD, X_QE = 120, 129, 132, 135, 138, 147, 151, 155
 X_VT, X_VRT, X_ART, X_VB, X_VRB, X_ARB, X_REL, X_REG, X_E6, X_FR, X_FT, X_GB = (
     160, 166, 172, 178, 184, 190, 196, 202, 262, 268, 274, 280)
-X_SG, X_M4, X_U4, X_FU, X_D4 = 283, 299, 315, 331, 347
-XW = 352
+X_SG, X_M4, X_U4, X_FU, X_D4, X_MS = 283, 299, 315, 331, 347, 352
+XW = 368
 
 LAW_FIXED, LAW_NAL, LAW_PROJECTION = 0, 1, 2
 
 # kernel status codes (> 0: bit flags, < 0: errors)
 ST_BODY_KAPPA, ST_MOTOR_KAPPA = 1, 2
-ERR_Q, ERR_QD, ERR_QUAT, ERR_TARGET, ERR_QDR, ERR_QDDR, ERR_SIGNAL, ERR_NAL = -1, -2, -3, -4, -5, -6, -7, -8
+ERR_Q, ERR_QD, ERR_QUAT, ERR_TARGET, ERR_QDR, ERR_QDDR = -1, -2, -3, -4, -5, -6
+ERR_SIGNAL, ERR_NAL, ERR_SHAPE = -7, -8, -9
 QUAT_NORM_TOL = 1e-6
 KAPPA_WARN_ = float(KAPPA_WARN)
 
 
 def out_size(n: int) -> int:
-    return 16 * n + 6
+    return 32 * n + 6
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -397,6 +401,49 @@ def _jacobi4(X):
 
 
 @njit(cache=True)
+def _expm_half(X, nrm, scale):
+    """X[X_U4] = exp(scale · X[X_M4]) (4×4) by scaling and squaring of a Taylor series; nrm = ‖scale·M‖_F."""
+    sq = 0
+    while nrm > 0.5:
+        nrm *= 0.5
+        sq += 1
+    f = scale / (2.0 ** sq)
+    Y = X[X_M4:X_M4 + 16]
+    E = X[X_U4:X_U4 + 16]
+    T = X[X_FU:X_FU + 16]
+    T2 = X[X_SG:X_SG + 16]
+    for k in range(16):
+        Y[k] *= f
+        T[k] = 0.0
+        E[k] = 0.0
+    T[0] = T[5] = T[10] = T[15] = 1.0
+    E[0] = E[5] = E[10] = E[15] = 1.0
+    for it in range(1, 40):
+        tmax = 0.0
+        for r in range(4):
+            for c in range(4):
+                acc = 0.0
+                for k in range(4):
+                    acc += T[4 * r + k] * Y[4 * k + c]
+                T2[4 * r + c] = acc / it
+        for k in range(16):
+            T[k] = T2[k]
+            E[k] += T2[k]
+            tmax = max(tmax, abs(T2[k]))
+        if tmax <= 1e-18:
+            break
+    for _ in range(sq):
+        for r in range(4):
+            for c in range(4):
+                acc = 0.0
+                for k in range(4):
+                    acc += E[4 * r + k] * E[4 * k + c]
+                T2[4 * r + c] = acc
+        for k in range(16):
+            E[k] = T2[k]
+
+
+@njit(cache=True)
 def _phi_from_factor(F, fo, dst, do_):
     """φ = f⁻¹(F Fᵀ) (as rigid_body.phi_from_pseudo_inertia) written to dst[do_:do_+10]."""
     l00 = l11 = l22 = l01 = l02 = l12 = l03 = l13 = l23 = l33 = 0.0
@@ -604,6 +651,8 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
     law = int(G[G_LAW])
     adapt_m = G[G_ADAPTM] != 0.0
     status = 0
+    for k in range(16 * n):
+        out[16 * n + 6 + k] = 0.0
     for i in range(n):
         Wk[i, W_KAP] = 0.0
         Wk[i, W_KAPM] = 0.0
@@ -641,32 +690,40 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
                         acc += S[i, S_F + 4 * k + r] * X[X_FU + 4 * k + c]
                     X[X_M4 + 4 * r + c] = acc
                     X[X_M4 + 4 * c + r] = acc
-            _jacobi4(X)
-            dmax = 0.0
-            for k in range(4):
-                dk = abs(X[X_D4 + k])
-                if dk > dmax:
-                    dmax = dk
-            kap = cb * dmax
-            wi[W_KAP] = kap
-            # F⁺ = (F U) diag(exp(c d / 2))
+            # F⁺ = F exp(c M / 2) (= F U diag(exp(c d / 2)) Uᵀ: the same L̂⁺ = F⁺ F⁺ᵀ, see the module docstring)
+            nrm2 = 0.0
+            for k in range(16):
+                nrm2 += X[X_M4 + k] * X[X_M4 + k]
+                out[16 * n + 6 + 16 * i + k] = cb * X[X_M4 + k]  # c M, for the lazy κ
+            bound = cb * math.sqrt(nrm2)  # ≥ κ = c·max|eig(M)|
+            wi[W_KAP] = bound
+            if bound > KAPPA_WARN_:  # rare: the exact κ decides about the warning
+                for k in range(16):
+                    X[X_MS + k] = X[X_M4 + k]
+                _jacobi4(X)
+                dmax = 0.0
+                for k in range(4):
+                    dmax = max(dmax, abs(X[X_D4 + k]))
+                wi[W_KAP] = cb * dmax
+                if cb * dmax > KAPPA_WARN_:
+                    status |= ST_BODY_KAPPA
+                for k in range(16):  # _jacobi4 destroyed M
+                    X[X_M4 + k] = X[X_MS + k]
+            if not math.isfinite(bound):
+                return ERR_NAL
+            _expm_half(X, 0.5 * cb * math.sqrt(nrm2), 0.5 * cb)
             ok = True
-            for k in range(4):
-                ek = math.exp(0.5 * cb * X[X_D4 + k])
-                for r in range(4):
+            for r in range(4):
+                for k in range(4):
                     acc = 0.0
                     for j in range(4):
                         acc += S[i, S_F + 4 * r + j] * X[X_U4 + 4 * j + k]
-                    val = acc * ek
-                    if not math.isfinite(val):
+                    if not math.isfinite(acc):
                         ok = False
-                    wi[W_NEW + 4 * r + k] = val
+                    wi[W_NEW + 4 * r + k] = acc
             if not ok:
-                wi[W_KAP] = kap
                 return ERR_NAL
             _phi_from_factor(wi, W_NEW, wi, W_NPHI)
-            if kap > KAPPA_WARN_:
-                status |= ST_BODY_KAPPA
         if adapt_m:
             ca = G[G_CA]
             for i in range(n):
@@ -747,6 +804,10 @@ def _check_finite(x):
 @njit(cache=True)
 def task_step(q, qd, pos, quat, twist, accel, C, G, S, Wk, X, out):
     """One task-space controller step (CLIK + VDC + adaptation). Returns a status code (see ST_*/ERR_*)."""
+    n = C.shape[0] - 1
+    if (q.shape[0] != n or qd.shape[0] != n or pos.shape[0] != 3 or quat.shape[0] != 4 or twist.shape[0] != 6
+            or accel.shape[0] != 6 or out.shape[0] < 32 * n + 6):
+        return ERR_SHAPE
     if not _check_finite(q):
         return ERR_Q
     if not _check_finite(qd):
@@ -766,6 +827,9 @@ def task_step(q, qd, pos, quat, twist, accel, C, G, S, Wk, X, out):
 @njit(cache=True)
 def joint_step(q, qd, qd_r, qdd_r, C, G, S, Wk, X, out):
     """One joint-space controller step with given q̇_r, q̈_r."""
+    n = C.shape[0] - 1
+    if q.shape[0] != n or qd.shape[0] != n or qd_r.shape[0] != n or qdd_r.shape[0] != n or out.shape[0] < 32 * n + 6:
+        return ERR_SHAPE
     if not _check_finite(q):
         return ERR_Q
     if not _check_finite(qd):
@@ -774,7 +838,6 @@ def joint_step(q, qd, qd_r, qdd_r, C, G, S, Wk, X, out):
         return ERR_QDR
     if not _check_finite(qdd_r):
         return ERR_QDDR
-    n = q.shape[0]
     for i in range(n):
         Wk[i, W_QDR_] = qd_r[i]
         Wk[i, W_QDDR_] = qdd_r[i]
@@ -839,9 +902,10 @@ class FastDiagnostics:
 
     @property
     def kappa(self) -> np.ndarray:
-        """The NAL's dimensionless step c·max|d| of each link (0 for other laws)."""
+        """The NAL's dimensionless step c·max|eig(Fᵀ S F)| of each link (0 for other laws); computed on access."""
         n = self._n
-        return self._out[3 * n + 6 : 4 * n + 6]
+        cM = self._out[16 * n + 6 : 32 * n + 6].reshape(n, 4, 4)
+        return np.abs(np.linalg.eigvalsh(cM)).max(axis=1)
 
     @property
     def kappa_motor(self) -> np.ndarray:
@@ -920,6 +984,7 @@ class FastVDCController:
                 f"FastVDCController supports NaturalAdaptationLaw, ProjectionLaw and FixedLaw, got {law!r}; "
                 "use controllers.vdc.VDCController (backend='reference') for other laws"
             )
+        _ensure_compiled()
         self.k_a = ka
         self.chain = chain
         self.law = law
@@ -1012,11 +1077,20 @@ class FastVDCController:
         """Task-space control: CLIK then VDC. Returns the joint torques (n,) and adapts."""
         n = self._n
         out = np.empty(self._out_size)
-        st = task_step(
-            _vec(q, n, "q"), _vec(qd, n, "qd"), _vec(target.pos, 3, "target.pos"),
-            _vec(target.quat, 4, "target quaternion"), _vec(target.twist, 6, "target.twist"),
-            _vec(target.accel, 6, "target.accel"), self._C, self._G, self._S, self._Wk, self._X, out,
-        )
+        try:  # fast path: float64 C-contiguous arrays (shapes are checked in the kernel)
+            st = task_step(q, qd, target.pos, target.quat, target.twist, target.accel,
+                           self._C, self._G, self._S, self._Wk, self._X, out)
+        except TypeError:
+            st = task_step(
+                _vec(q, n, "q"), _vec(qd, n, "qd"), _vec(target.pos, 3, "target.pos"),
+                _vec(target.quat, 4, "target quaternion"), _vec(target.twist, 6, "target.twist"),
+                _vec(target.accel, 6, "target.accel"), self._C, self._G, self._S, self._Wk, self._X, out,
+            )
+        if st == ERR_SHAPE:
+            for x, m, name in ((q, n, "q"), (qd, n, "qd"), (target.pos, 3, "target.pos"),
+                               (target.quat, 4, "target quaternion"), (target.twist, 6, "target.twist"),
+                               (target.accel, 6, "target.accel")):
+                _vec(x, m, name)
         if st:
             self._status(st)
         self.last = FastDiagnostics(out, n, False)
@@ -1026,10 +1100,16 @@ class FastVDCController:
         """Joint-space control with given required velocities/accelerations (e.g. q̇_r = q̇_d + λ(q_d − q))."""
         n = self._n
         out = np.empty(self._out_size)
-        st = joint_step(
-            _vec(q, n, "q"), _vec(qd, n, "qd"), _vec(qd_r, n, "qd_r"), _vec(qdd_r, n, "qdd_r"),
-            self._C, self._G, self._S, self._Wk, self._X, out,
-        )
+        try:
+            st = joint_step(q, qd, qd_r, qdd_r, self._C, self._G, self._S, self._Wk, self._X, out)
+        except TypeError:
+            st = joint_step(
+                _vec(q, n, "q"), _vec(qd, n, "qd"), _vec(qd_r, n, "qd_r"), _vec(qdd_r, n, "qdd_r"),
+                self._C, self._G, self._S, self._Wk, self._X, out,
+            )
+        if st == ERR_SHAPE:
+            for x, name in ((q, "q"), (qd, "qd"), (qd_r, "qd_r"), (qdd_r, "qdd_r")):
+                _vec(x, n, name)
         if st:
             self._status(st)
         self.last = FastDiagnostics(out, n, True)
@@ -1090,10 +1170,27 @@ def make_vdc_controller(
     raise ValueError(f"backend must be 'fast' or 'reference', got {backend!r}")
 
 
+_COMPILED = False
+
+
+def _ensure_compiled() -> None:
+    """Compile (or load) the kernels for float64 C-contiguous arrays once, then forbid other specialisations,
+    so that other input types raise TypeError (the wrapper then converts them) instead of compiling again."""
+    global _COMPILED
+    if _COMPILED:
+        return
+    _COMPILED = True
+    warm_up()
+    task_step.disable_compile()
+    joint_step.disable_compile()
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) the kernels on a tiny chain; returns the seconds it took."""
     import time
 
+    global _COMPILED
+    _COMPILED = True
     t0 = time.perf_counter()
     n = 2
     axes = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
