@@ -246,6 +246,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
 
         self._nsub = 0
         self._diverged = False
+        self._failure = ""
         self._vel6 = np.zeros(6)
         self._zero7 = np.zeros(7)
         self._human_wrench = np.zeros(6)
@@ -308,7 +309,11 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
             return False
         pos, quat = self.handle_pose()
         if self.low_level_controller is not None:
-            ll = np.asarray(self.low_level_controller.torque(self._obs_from(pos, quat)), dtype=np.float64)
+            try:
+                ll = np.asarray(self.low_level_controller.torque(self._obs_from(pos, quat)), dtype=np.float64)
+            except (FloatingPointError, np.linalg.LinAlgError) as exc:  # the controller itself diverged
+                self._failure = f"low-level controller: {type(exc).__name__}: {exc}"
+                return False
             if ll.shape != (m.nu,):
                 raise ValueError(f"low_level_controller.torque must return shape ({m.nu},), got {ll.shape}")
             if not np.all(np.isfinite(ll)):
@@ -353,6 +358,8 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
             obs = self._last_obs.copy()
         reward, info = self._reward(obs, a)
         info["unstable"] = not stable
+        if not stable:
+            info["failure"] = self._failure or "simulation diverged (NaN/inf state, joint speed or MuJoCo warning)"
         terminated = not stable
         truncated = stable and self._nsub >= self._n_episode_substeps
         if self.render_mode == "human":
@@ -387,6 +394,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
         rng = self.np_random
         self._nsub = 0
         self._diverged = False
+        self._failure = ""
         self._human_wrench = np.zeros(6)
         self._torque = np.zeros(7)
         self._ll_torque = np.zeros(7)
