@@ -1,0 +1,83 @@
+"""exo_gym.evaluation / scripts/evaluate_baseline.py: a fast run, its JSON and plots; VDC-NAL vs fixed parameters."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from exo_gym.control import CONTROLLER_NAMES
+from exo_gym.evaluation import evaluate_controllers, main, make_env, run_episode
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REQUIRED = (
+    "pos_rmse_mm_mean",
+    "pos_rmse_mm_std",
+    "ori_rmse_deg_mean",
+    "ori_rmse_deg_std",
+    "n_tuning_params",
+    "min_eig_L",
+)
+
+
+def test_main_fast_run_writes_json_and_plots(tmp_path, capsys):
+    data = main(["--episodes", "2", "--duration", "0.3", "--out", str(tmp_path), "--no-progress"])
+    out = capsys.readouterr().out
+    assert "pos RMSE" in out and "vdc-nal" in out
+    with open(tmp_path / "results.json") as f:
+        saved = json.load(f)
+    assert set(CONTROLLER_NAMES) <= set(saved)
+    for name in CONTROLLER_NAMES:
+        r = saved[name]
+        for k in REQUIRED:
+            assert k in r, (name, k)
+        assert 0.0 < r["pos_rmse_mm_mean"] < 50.0
+        assert 0.0 < r["ori_rmse_deg_mean"] < 20.0
+        assert r["pos_rmse_mm_std"] >= 0.0 and r["episodes"] == 2 and r["seeds"] == [0, 1]
+        assert r["unstable"] == 0
+        assert 0.0 < r["rms_human_force"] < 50.0
+    assert saved["vdc-nal"]["n_tuning_params"] == 6 + 42 + 7 + 1 + 1  # ξ, K_B, k_a, γ, γ_a; no bounds
+    assert saved["vdc-projection"]["n_tuning_params"] > 5 * saved["vdc-nal"]["n_tuning_params"]
+    assert saved["vdc-nal"]["min_eig_L"] > 0.0
+    for png in ("position_error.png", "path_3d.png", "orientation_error.png"):
+        assert (tmp_path / png).stat().st_size > 5000
+    assert data["config"]["episodes"] == 2
+
+
+def test_same_seeds_for_every_controller():
+    logs = {}
+    evaluate_controllers(["vdc-fixed", "pd-gravity"], episodes=1, seed=7, episode_duration=0.05, progress=False,
+                         logs_out=logs)  # fmt: skip
+    a, b = logs["vdc-fixed"][0], logs["pd-gravity"][0]
+    assert a.seed == b.seed == 7
+    np.testing.assert_array_equal(a.desired_pos, b.desired_pos)  # same task draw
+    assert not np.allclose(a.actual_pos, b.actual_pos)
+
+
+def test_run_episode_generic_and_bad_controller_name():
+    env, _ = make_env("vdc-fixed", episode_duration=0.1)
+    log = run_episode(env, lambda o: np.zeros(7, np.float32), seed=0)
+    assert len(log.t) == 10 and log.pos_error_xyz.shape == (10, 3) and math.isnan(log.min_eig_L[0])
+    np.testing.assert_allclose(np.linalg.norm(log.pos_error_xyz, axis=1), log.pos_error, atol=1e-12)
+    np.testing.assert_allclose(log.desired_pos - log.actual_pos, log.pos_error_xyz, atol=1e-12)
+    with pytest.raises(ValueError, match="unknown controller"):
+        evaluate_controllers(["nope"], episodes=1)
+
+
+def test_nal_beats_fixed_nominal_parameters():
+    """The wearer's arm (passive payload) is unknown to the nominal model: adaptation must pay off."""
+    r = evaluate_controllers(["vdc-nal", "vdc-fixed"], episodes=2, seed=0, human="passive", episode_duration=3.0,
+                             progress=False)  # fmt: skip
+    nal, fixed = r["vdc-nal"]["pos_rmse_mm_mean"], r["vdc-fixed"]["pos_rmse_mm_mean"]
+    assert nal < 0.8 * fixed, (nal, fixed)
+    for k in range(2):
+        assert r["vdc-nal"]["per_episode"][k]["pos_rmse_mm"] < r["vdc-fixed"]["per_episode"][k]["pos_rmse_mm"]
+
+
+def test_script_help():
+    p = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "evaluate_baseline.py"), "--help"],
+                       capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert p.returncode == 0 and "--episodes" in p.stdout and "--json" in p.stdout
