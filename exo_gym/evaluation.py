@@ -135,6 +135,7 @@ def run_episode(
         n += 1
         if info.get("unstable", False) or terminated:
             unstable = bool(info.get("unstable", terminated))
+            failure = str(info.get("failure", "") or "")
             break
         if truncated:
             break

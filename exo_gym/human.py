@@ -71,7 +71,12 @@ DE_LEVA: dict[str, dict[str, np.ndarray]] = {
 class HumanConfig:
     """Ranges the human is drawn from (DESIGN.md section 2). Pass overrides as ``human_options``."""
 
-    intent: str = "random"  # "random" (uniform over INTENT_KINDS) or one of INTENT_KINDS
+    # Default "follow" (calibrated, issue 4): the wearer follows the exo's motion with a 150–250 ms reaction
+    # lag, the paper's scenario; with VDC-NAL and the paper's gains the RMS handle force is ~7 N (DESIGN.md:
+    # 5–20 N while tracking). "reach" (an independent reach toward another target) stays available, but it
+    # is a conflict, not tracking: it drives the force to the 50 N clip (RMS ~45 N) and is not in the default.
+    # "random" draws uniformly over INTENT_KINDS (reach included).
+    intent: str = "follow"  # "random" (uniform over INTENT_KINDS) or one of INTENT_KINDS
     body_mass_range: tuple[float, float] = (47.0, 100.0)
     segment_length_scale: tuple[float, float] = (0.9, 1.1)
     stiffness_range: tuple[float, float] = (100.0, 1000.0)  # N/m
