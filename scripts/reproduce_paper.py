@@ -26,7 +26,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from controllers.adaptation import NaturalAdaptationLaw, ProjectionLaw
+from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
 from controllers.vdc import VDCController
 from exo_gym.evaluation import _json_default, evaluate_controllers, plot_results, print_table, write_json
@@ -64,8 +64,10 @@ def run_rrr(
     elif law_name == "projection":
         # box θ0 ∓ (relative_bound |θ0| + margin): contains θ_true when initial_fraction (1 + relative_bound) ≥ 1
         law = ProjectionLaw(rho, relative_bound=relative_bound)
+    elif law_name == "fixed":  # reference: the same wrong parameters, no adaptation
+        law = FixedLaw()
     else:
-        raise ValueError(f"law must be 'nal' or 'projection', got {law_name!r}")
+        raise ValueError(f"law must be 'nal', 'projection' or 'fixed', got {law_name!r}")
     ctrl = VDCController(chain, phi0, m0, law, K_B=K_B, k_a=k_a, dt=float(model.opt.timestep))
     dt = float(model.opt.timestep)
     n = int(round(duration / dt))
@@ -100,7 +102,12 @@ def run_rrr(
         "n_gains_law": int(law.n_gains(3)),
         "n_bounds_law": int(law.n_bounds(3)),
         "n_tuning_params_law": int(law.n_gains(3) + law.n_bounds(3)),
-        "gains": {"lam": lam, "K_B": K_B, "k_a": k_a, **({"gamma": gamma} if law_name == "nal" else {"rho": rho})},
+        "gains": {
+            "lam": lam,
+            "K_B": K_B,
+            "k_a": k_a,
+            **({"gamma": gamma} if law_name == "nal" else {"rho": rho} if law_name == "projection" else {}),
+        },
         "initial_fraction": initial_fraction,
         "duration_s": duration,
     }
@@ -227,12 +234,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     runs = {law: run_rrr(law, duration=args.rrr_duration) for law in ("projection", "nal")}
     stress = {
         f"projection ρ={args.stress_rho:g}": run_rrr("projection", duration=args.rrr_duration, rho=args.stress_rho),
+        "fixed (no adaptation)": run_rrr("fixed", duration=args.rrr_duration),
     }
     t_rrr = time.perf_counter() - t0
     plot_fig3(runs, os.path.join(args.out, "fig3_rrr_joint_errors.png"))
     plot_min_eig(
         {f"{k} ({', '.join(f'{a}={b:g}' for a, b in r['gains'].items() if a in ('gamma', 'rho'))})": r
-         for k, r in {**runs, **stress}.items()},
+         for k, r in {**runs, **stress}.items() if not k.startswith("fixed")},
         os.path.join(args.out, "consistency_min_eig_rrr.png"),
     )  # fmt: skip
     print_fig3(runs, stress)

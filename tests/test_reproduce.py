@@ -37,6 +37,8 @@ def test_fig3_both_laws_converge(fast_run):
         # sin(t) from rest: the error first grows to a few centi-radians, then adaptation drives it to ~0
         assert np.all(rmse < 0.1 * np.array(r["max_abs_error_rad"])), (law, rmse, r["max_abs_error_rad"])
         assert np.all(rmse < 5e-3)
+        # and it is adaptation that does it: the same wrong parameters held fixed leave a large error
+        assert np.max(rmse) < 0.2 * np.max(res["fig3"]["stress"]["fixed (no adaptation)"]["rmse_rad"])
     assert res["fig3"]["nal"]["n_gains_law"] == 1 and res["fig3"]["nal"]["n_bounds_law"] == 0
     assert res["fig3"]["projection"]["n_gains_law"] == 39 and res["fig3"]["projection"]["n_bounds_law"] == 78
 
