@@ -210,7 +210,14 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     else:
         if "action_noise" in hp:
             hp["action_noise"] = _build_action_noise(hp["action_noise"], env.action_space.shape[0])
-        model = algo_cls(policy, env, seed=cfg.seed, device=cfg.device, tensorboard_log=tb, verbose=cfg.verbose, **hp)
+        try:
+            model = algo_cls(
+                policy, env, seed=cfg.seed, device=cfg.device, tensorboard_log=tb, verbose=cfg.verbose, **hp
+            )
+        except TypeError as exc:
+            raise ValueError(
+                f"hyperparameters {sorted(hp)} are not all accepted by {algo_cls.__name__}: {exc}"
+            ) from exc
 
     eval_cb = EvalCallback(
         eval_env,

@@ -143,22 +143,26 @@ class ControllerPolicy:
     ``predict(observation, state=None, episode_start=None, deterministic=True) -> (actions, state)`` takes one
     (39,) observation or a batch (N, 39) (SB3's ``evaluate_policy`` passes a DummyVecEnv batch). One
     controller per env index, created by ``factory()``; its adaptation state persists between calls and is
-    reset where ``episode_start`` is True. Run it at the env's physics rate (``frame_skip=1``): the
-    controllers assume their sample time ``dt`` elapses between calls.
+    reset where ``episode_start`` is True. Actions are float32 (the action space's dtype) unless ``dtype``
+    says otherwise (float64 keeps the torque exact to round-off). Run it at the env's physics rate
+    (``frame_skip=1``): the controllers assume their sample time ``dt`` elapses between calls.
     """
 
-    def __init__(self, factory: Callable[[], TaskSpaceController], torque_limits: np.ndarray) -> None:
+    def __init__(
+        self, factory: Callable[[], TaskSpaceController], torque_limits: np.ndarray, dtype: Any = np.float32
+    ) -> None:
         self.factory = factory
+        self.dtype = np.dtype(dtype)
         self.torque_limits = np.asarray(torque_limits, dtype=np.float64)
         if self.torque_limits.shape != (7,) or np.any(self.torque_limits <= 0):
             raise ValueError(f"torque_limits must be 7 positive numbers, got {torque_limits}")
         self.controllers: list[TaskSpaceController] = []
 
     @classmethod
-    def from_env(cls, env: Any, name: str = "vdc-nal", **kwargs: Any) -> ControllerPolicy:
+    def from_env(cls, env: Any, name: str = "vdc-nal", dtype: Any = np.float32, **kwargs: Any) -> ControllerPolicy:
         """Policy for ``env`` (a Gymnasium ExoArm env, wrapped or not) driven by controller ``name``."""
         base = env.unwrapped
-        return cls(lambda: make_controller(name, base.model, **kwargs), base.torque_limits)
+        return cls(lambda: make_controller(name, base.model, **kwargs), base.torque_limits, dtype)
 
     def reset(self) -> None:
         for c in self.controllers:
@@ -180,7 +184,7 @@ class ControllerPolicy:
             self.controllers.append(self.factory())
         starts = np.zeros(batch.shape[0], bool) if episode_start is None else np.asarray(episode_start, bool)
         starts = np.broadcast_to(starts, (batch.shape[0],))
-        actions = np.empty((batch.shape[0], 7), dtype=np.float32)
+        actions = np.empty((batch.shape[0], 7), dtype=self.dtype)
         for i, o in enumerate(batch):
             if starts[i]:
                 self.controllers[i].reset()

@@ -77,8 +77,9 @@ def _closed_loop_inputs(n_steps: int, seed: int = 0):
     mid, half = 0.5 * (chain.lower + chain.upper), 0.5 * (chain.upper - chain.lower)
     qs = [mid + 0.3 * half * rng.uniform(-1, 1, chain.n) for _ in range(3)]
     kins = [forward_kinematics(chain, q) for q in qs]
-    traj = PoseTrajectory(np.array([k.p_ee for k in kins]), np.array([quat_from_mat(k.R_ee) for k in kins]),
-                          [1.0, 1.0], [0.1, 0.1])
+    traj = PoseTrajectory(
+        np.array([k.p_ee for k in kins]), np.array([quat_from_mat(k.R_ee) for k in kins]), [1.0, 1.0], [0.1, 0.1]
+    )
     ctrl = VDCController(chain, phi, Im, NaturalAdaptationLaw(100.0))
     data.qpos[:] = qs[0]
     mujoco.mj_forward(model, data)
@@ -103,8 +104,10 @@ def bench_controller(steps: int = 1000, repeats: int = 7, reference_steps: int =
     compile_s = time.perf_counter() - t0
     chain, phi, Im, seq = _closed_loop_inputs(max(steps, reference_steps))
     result = {"law": law, "numba_compile_s": compile_s}
-    for backend, n_calls, key in (("fast", steps, "controller_step_us"), ("reference", reference_steps,
-                                                                            "reference_step_us")):
+    for backend, n_calls, key in (
+        ("fast", steps, "controller_step_us"),
+        ("reference", reference_steps, "reference_step_us"),
+    ):
         ctrl = fast.make_vdc_controller(chain, phi, Im, laws[law](), backend=backend)
         it = iter(())
 
@@ -143,7 +146,69 @@ def bench_fast_kernel(steps: int = 2000, repeats: int = 7) -> dict:
     return {"fast_kernel_call_us": _median_us(run, steps, repeats)}
 
 
+def _env_step_us(env_id: str, steps: int, repeats: int, **kwargs) -> float:
+    """Median µs per ``step`` of one env (zero action), resetting whenever an episode ends."""
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401
+
+    env = gym.make(env_id, **kwargs)
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+
+    def one() -> None:
+        _, _, term, trunc, _ = env.step(zero)
+        if term or trunc:
+            env.reset()
+
+    for _ in range(50):
+        one()
+    us = _median_us(one, steps, repeats)
+    env.close()
+    return us
+
+
+def _vec_env_steps_per_s(env_id: str, n_envs: int, steps: int) -> float:
+    """Total env steps/s of a SubprocVecEnv (n_envs > 1) or DummyVecEnv (1), zero actions."""
+    import gymnasium as gym
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    import exo_gym  # noqa: F401
+
+    fns = [lambda: gym.make(env_id) for _ in range(n_envs)]
+    venv = DummyVecEnv(fns) if n_envs == 1 else SubprocVecEnv(fns, start_method="fork")
+    venv.reset()
+    zero = np.zeros((n_envs, *venv.action_space.shape), dtype=venv.action_space.dtype)
+    for _ in range(20):
+        venv.step(zero)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        venv.step(zero)
+    rate = n_envs * steps / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
+def bench_envs(steps: int = 300, repeats: int = 5, vec_steps: int = 500) -> dict:
+    """ExoArmResidual-v0 (VDC-NAL at every one of its 10 substeps, default human) beside Pusher-v5, in this process,
+    and both under SubprocVecEnv on 2 processes vs a single-process DummyVecEnv."""
+    res = {
+        "residual_env_step_us": _env_step_us("ExoArmResidual-v0", steps, repeats),
+        "exo_arm_env_step_us": _env_step_us("ExoArm-v0", steps, repeats),
+        "pusher_v5_step_us": _env_step_us("Pusher-v5", steps, repeats),
+    }
+    res["residual_over_pusher"] = res["residual_env_step_us"] / res["pusher_v5_step_us"]
+    for env_id, key in (("ExoArmResidual-v0", "residual"), ("Pusher-v5", "pusher")):
+        one = _vec_env_steps_per_s(env_id, 1, vec_steps)
+        two = _vec_env_steps_per_s(env_id, 2, vec_steps)
+        res[f"{key}_dummy1_steps_per_s"] = one
+        res[f"{key}_subproc2_steps_per_s"] = two
+        res[f"{key}_subproc2_speedup"] = two / one
+    return res
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
+    "envs": bench_envs,
     "mj_step": bench_mj_step,
     "controller": bench_controller,
     "fast_kernel": bench_fast_kernel,
@@ -167,6 +232,8 @@ def main(argv: list[str] | None = None) -> int:
         res.update(bench_controller(steps=args.steps, repeats=args.repeats, law=args.law))
     if "fast_kernel" in selected:
         res.update(bench_fast_kernel(steps=2 * args.steps, repeats=args.repeats))
+    if "envs" in selected:
+        res.update(bench_envs(steps=max(args.steps // 3, 50), repeats=max(args.repeats // 2, 3)))
     if "controller_step_us" in res and "mj_step_us" in res:
         res["controller_over_mj_step"] = res["controller_step_us"] / res["mj_step_us"]
         res["reference_over_fast"] = res["reference_step_us"] / res["controller_step_us"]
@@ -182,6 +249,16 @@ def main(argv: list[str] | None = None) -> int:
         "numba_compile_s": "numba compile / cache load [s]",
         "controller_over_mj_step": "controller_step / mj_step",
         "reference_over_fast": "reference / fast",
+        "residual_env_step_us": "ExoArmResidual-v0 step (10 substeps) [µs]",
+        "exo_arm_env_step_us": "ExoArm-v0 step (10 substeps) [µs]",
+        "pusher_v5_step_us": "Pusher-v5 step [µs]",
+        "residual_over_pusher": "ExoArmResidual-v0 / Pusher-v5 step time",
+        "residual_dummy1_steps_per_s": "ExoArmResidual-v0 DummyVecEnv(1) [steps/s]",
+        "residual_subproc2_steps_per_s": "ExoArmResidual-v0 SubprocVecEnv(2) [steps/s]",
+        "residual_subproc2_speedup": "  speed-up on 2 processes",
+        "pusher_dummy1_steps_per_s": "Pusher-v5 DummyVecEnv(1) [steps/s]",
+        "pusher_subproc2_steps_per_s": "Pusher-v5 SubprocVecEnv(2) [steps/s]",
+        "pusher_subproc2_speedup": "  speed-up on 2 processes",
     }
     for key, label in labels.items():
         if key in res:

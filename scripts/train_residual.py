@@ -44,9 +44,18 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs["residual_scale"] = args.residual_scale
     try:
         cfg = TrainConfig(
-            algo=args.algo, base=args.base, timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
-            out=args.out, resume=args.resume, hyperparams=args.hyperparams, eval_freq=args.eval_freq,
-            eval_episodes=args.eval_episodes, checkpoint_freq=args.checkpoint_freq, env_kwargs=env_kwargs,
+            algo=args.algo,
+            base=args.base,
+            timesteps=args.timesteps,
+            seed=args.seed,
+            n_envs=args.n_envs,
+            out=args.out,
+            resume=args.resume,
+            hyperparams=args.hyperparams,
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            checkpoint_freq=args.checkpoint_freq,
+            env_kwargs=env_kwargs,
             progress_bar=not args.no_progress,
         )
         summary = train(cfg)

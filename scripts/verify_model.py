@@ -38,12 +38,25 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     ok = err <= args.tol
     if args.json:
-        print(json.dumps({"xml": args.xml, "n_joints": chain.n, "joints": list(chain.joint_names),
-                          "states": args.states, "max_rel_error": err, "tol": args.tol, "ok": ok}))
+        print(
+            json.dumps(
+                {
+                    "xml": args.xml,
+                    "n_joints": chain.n,
+                    "joints": list(chain.joint_names),
+                    "states": args.states,
+                    "max_rel_error": err,
+                    "tol": args.tol,
+                    "ok": ok,
+                }
+            )
+        )
     else:
         print(f"{args.xml}: {chain.n} hinge joints ({', '.join(chain.joint_names)})")
-        print(f"max relative |tau_VDC - tau_mj_inverse| over {args.states} random states: {err:.3e} "
-              f"({'OK' if ok else 'FAIL'}, tolerance {args.tol:g})")
+        print(
+            f"max relative |tau_VDC - tau_mj_inverse| over {args.states} random states: {err:.3e} "
+            f"({'OK' if ok else 'FAIL'}, tolerance {args.tol:g})"
+        )
     return 0 if ok else 1
 
 

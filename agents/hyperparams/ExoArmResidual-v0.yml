@@ -42,6 +42,5 @@ ppo:
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
-  log_std_init: -2.0
-  policy_kwargs: {net_arch: [256, 256]}
+  policy_kwargs: {net_arch: [256, 256], log_std_init: -2.0}
   normalize: true
