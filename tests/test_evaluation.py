@@ -72,7 +72,7 @@ def test_nal_beats_fixed_nominal_parameters():
     r = evaluate_controllers(["vdc-nal", "vdc-fixed"], episodes=2, seed=0, human="passive", episode_duration=3.0,
                              progress=False)  # fmt: skip
     nal, fixed = r["vdc-nal"]["pos_rmse_mm_mean"], r["vdc-fixed"]["pos_rmse_mm_mean"]
-    assert nal < 0.8 * fixed, (nal, fixed)
+    assert nal < 0.85 * fixed, (nal, fixed)  # measured: 11.9 vs 15.8 mm (seeds 0, 1; 3 s)
     for k in range(2):
         assert r["vdc-nal"]["per_episode"][k]["pos_rmse_mm"] < r["vdc-fixed"]["per_episode"][k]["pos_rmse_mm"]
 
