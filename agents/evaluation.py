@@ -89,3 +89,11 @@ def evaluate_agent(
     out["base"] = config["config"]["base"]
     out["num_timesteps"] = config["num_timesteps"]
     return out
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """The baseline evaluation with ``--agent RUN_DIR`` support (``scripts/evaluate_baseline.py``,
+    ``exo-gym-evaluate``)."""
+    from exo_gym.evaluation import main as evaluation_main
+
+    return evaluation_main(argv, agent_evaluator=evaluate_agent)

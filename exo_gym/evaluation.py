@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from exo_gym.control import CONTROLLER_NAMES, ControllerAdapter, make_controller, min_eig_L
+from exo_gym.control import CONTROLLER_NAMES, min_eig_L
 from exo_gym.observation import OBS_LAYOUT
 
 AXES = ("x", "y", "z")
@@ -172,23 +172,21 @@ def make_env(
     controller_kwargs: dict[str, Any] | None = None,
     **env_kwargs: Any,
 ) -> tuple[Any, Any]:
-    """(env, controller): ExoArm-v0 with controller ``name`` as the 1 kHz low-level layer, ``residual_scale=0.1``,
-    ``frame_skip=10`` (the residual env; a zero action leaves the classical controller alone)."""
-    from exo_gym.envs.exo_arm_v0 import ExoArmEnv
-    from exo_gym.model import EXO_ARM_XML, load_model
+    """(env, controller): ExoArmResidual-v0 with controller ``name`` as the 1 kHz low-level layer
+    (``residual_scale=0.1``, ``frame_skip=10``); driven with a zero action it is the classical controller alone,
+    which makes its rows comparable with residual agents evaluated on the same env."""
+    from exo_gym.envs.exo_arm_residual_v0 import ExoArmResidualEnv
 
-    xml = env_kwargs.get("xml_file", EXO_ARM_XML)
-    ctrl = make_controller(name, load_model(xml), backend=backend or default_backend(), **(controller_kwargs or {}))
-    env = ExoArmEnv(
+    env = ExoArmResidualEnv(
+        controller=name,
+        controller_backend=backend or default_backend(),
+        controller_kwargs=controller_kwargs,
         human=human,
         human_options=human_options,
         episode_duration=episode_duration,
-        low_level_controller=ControllerAdapter(ctrl),
-        residual_scale=0.1,
-        frame_skip=10,
         **env_kwargs,
     )
-    return env, ctrl
+    return env, env.controller
 
 
 def summarize(logs: Sequence[EpisodeLog], controller: Any = None) -> dict[str, Any]:
@@ -413,12 +411,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="also print results.json to stdout")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--agent", nargs="*", default=[], metavar="RUN_DIR",
+        help="also evaluate saved SB3 agents (directories written by scripts/train_residual.py) on the same seeds",
+    )  # fmt: skip
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
-    """``exo-gym-evaluate`` / ``scripts/evaluate_baseline.py``."""
+AgentEvaluator = Callable[..., dict[str, Any]]
+
+
+def main(argv: Sequence[str] | None = None, agent_evaluator: AgentEvaluator | None = None) -> dict[str, Any]:
+    """``exo-gym-evaluate`` / ``scripts/evaluate_baseline.py``.
+
+    ``agent_evaluator(run_dir, episodes=, seed=, human=, episode_duration=, logs_out=)`` evaluates a saved agent
+    (``agents.evaluation.evaluate_agent``; injected so that exo_gym does not import agents)."""
     args = build_parser().parse_args(argv)
+    if args.agent and agent_evaluator is None:
+        raise SystemExit("--agent needs the agents package: run scripts/evaluate_baseline.py or exo-gym-evaluate")
     t0 = time.perf_counter()
     logs: dict[str, list[EpisodeLog]] = {}
     backend = args.backend or default_backend()
@@ -432,6 +442,13 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         progress=not args.no_progress,
         logs_out=logs,
     )
+    for run_dir in args.agent:
+        label = f"agent:{os.path.basename(os.path.normpath(run_dir))}"
+        logs[label] = []
+        results[label] = agent_evaluator(
+            run_dir, episodes=args.episodes, seed=args.seed, human=args.human, episode_duration=args.duration,
+            logs_out=logs[label],
+        )  # fmt: skip
     wall = time.perf_counter() - t0
     config = {
         "episodes": args.episodes,
@@ -441,6 +458,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         "backend": backend,
         "wall_time_s": wall,
         "controllers": list(args.controllers),
+        "agents": list(args.agent),
     }
     data = _json_results(results, config)
     print_table(results, title=f"Pose tracking, human={args.human}, {args.episodes} episodes × {args.duration:g} s")
