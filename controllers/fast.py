@@ -51,9 +51,10 @@ from controllers.adaptation import (
     theta_from_phi,
 )
 from controllers.chain import Chain
-from controllers.clik import CLIK, gain_matrix
-from controllers.rigid_body import check_physically_consistent, pseudo_inertia
+from controllers.clik import CLIK
+from controllers.rigid_body import pseudo_inertia
 from controllers.trajectory import CartesianTarget
+from controllers.vdc import TuningCount, check_vdc_arguments
 
 # ---- packed layouts (column offsets; numba treats module-level ints as compile-time constants) -------------
 # C: per-joint constants, shape (n+1, CW)
@@ -938,7 +939,7 @@ def _motor_bounds(est) -> tuple[float, float]:
     return float(np.reshape(lo, -1)[0]), float(np.reshape(hi, -1)[0])
 
 
-class FastVDCController:
+class FastVDCController(TuningCount):
     """Numba drop-in for ``controllers.vdc.VDCController`` (same constructor and public interface).
 
     Supported laws: ``NaturalAdaptationLaw`` (exponential map, incl. the 1×1 motor law), ``ProjectionLaw``
@@ -958,27 +959,8 @@ class FastVDCController:
         clik: CLIK | None = None,
         adapt_motors: bool = True,
     ) -> None:
+        phi0, m0, self.K_B, ka, dt = check_vdc_arguments(chain, phi0, motor_inertia0, K_B, k_a, dt)
         n = chain.n
-        phi0 = np.asarray(phi0, dtype=float)
-        if phi0.shape != (n, 10):
-            raise ValueError(f"phi0 must have shape ({n}, 10), one φ per link, got {phi0.shape}")
-        for i in range(n):
-            check_physically_consistent(phi0[i], f"phi0[{i}] ({chain.joint_names[i]})")
-        m0 = np.asarray(motor_inertia0, dtype=float)
-        if m0.shape != (n,) or not np.all(np.isfinite(m0)) or np.any(m0 <= 0.0):
-            raise ValueError(f"motor_inertia0 must be {n} positive numbers (kg·m²), got {motor_inertia0}")
-        if not (np.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be > 0 s, got {dt}")
-        K = np.asarray(K_B, dtype=float)
-        if K.ndim == 3:
-            if K.shape != (n, 6, 6):
-                raise ValueError(f"K_B per link must have shape ({n}, 6, 6), got {K.shape}")
-            self.K_B = np.array([gain_matrix(K[i], 6, f"K_B[{i}]") for i in range(n)])
-        else:
-            self.K_B = np.array([gain_matrix(K, 6, "K_B")] * n)
-        ka = np.broadcast_to(np.asarray(k_a, dtype=float), (n,)).copy()
-        if not np.all(np.isfinite(ka)) or np.any(ka <= 0.0):
-            raise ValueError(f"k_a must be > 0 (scalar or ({n},)), got {k_a}")
         if not isinstance(law, (NaturalAdaptationLaw, ProjectionLaw, FixedLaw)):
             raise TypeError(
                 f"FastVDCController supports NaturalAdaptationLaw, ProjectionLaw and FixedLaw, got {law!r}; "
@@ -1058,19 +1040,6 @@ class FastVDCController:
         if not self.adapt_motors:
             return self._motor0.copy()
         return self._S[:, S_IM].copy()
-
-    @property
-    def n_gains(self) -> int:
-        """Control gains (ξ 6 + K_B 6 per link + k_a per joint, diagonal entries) + adaptation gains."""
-        n = self.chain.n
-        n_motor_gain = (1 if self.law.n_gains(1) == 1 else n) if self.adapt_motors and self.law.n_gains(1) else 0
-        return 6 + 6 * n + n + self.law.n_gains(n) + n_motor_gain
-
-    @property
-    def n_bounds(self) -> int:
-        n = self.chain.n
-        n_motor = 2 * n if self.adapt_motors and self.law.n_bounds(1) else 0
-        return self.law.n_bounds(n) + n_motor
 
     # -- control -------------------------------------------------------------------------------------
     def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:

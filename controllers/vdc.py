@@ -40,7 +40,63 @@ class VDCDiagnostics:
     clik: CLIKResult | None
 
 
-class VDCController:
+def check_vdc_arguments(
+    chain: Chain,
+    phi0: np.ndarray,
+    motor_inertia0: np.ndarray,
+    K_B: float | np.ndarray,
+    k_a: float | np.ndarray,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """Validate the VDC constructor arguments (shared by the reference and the numba controller).
+
+    Returns (φ0 (n, 10), I_m0 (n,), K_B (n, 6, 6), k_a (n,), dt); raises ValueError saying what is allowed."""
+    n = chain.n
+    phi0 = np.asarray(phi0, dtype=float)
+    if phi0.shape != (n, 10):
+        raise ValueError(f"phi0 must have shape ({n}, 10), one φ per link, got {phi0.shape}")
+    for i in range(n):
+        check_physically_consistent(phi0[i], f"phi0[{i}] ({chain.joint_names[i]})")
+    m0 = np.asarray(motor_inertia0, dtype=float)
+    if m0.shape != (n,) or not np.all(np.isfinite(m0)) or np.any(m0 <= 0.0):
+        raise ValueError(f"motor_inertia0 must be {n} positive numbers (kg·m²), got {motor_inertia0}")
+    if not (np.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt must be > 0 s, got {dt}")
+    K = np.asarray(K_B, dtype=float)
+    if K.ndim == 3:
+        if K.shape != (n, 6, 6):
+            raise ValueError(f"K_B per link must have shape ({n}, 6, 6), got {K.shape}")
+        K_links = np.array([gain_matrix(K[i], 6, f"K_B[{i}]") for i in range(n)])
+    else:
+        K_links = np.array([gain_matrix(K, 6, "K_B")] * n)
+    ka = np.broadcast_to(np.asarray(k_a, dtype=float), (n,)).copy()
+    if not np.all(np.isfinite(ka)) or np.any(ka <= 0.0):
+        raise ValueError(f"k_a must be > 0 (scalar or ({n},)), got {k_a}")
+    return phi0, m0, K_links, ka, float(dt)
+
+
+class TuningCount:
+    """Tuning-parameter bookkeeping of a VDC controller (needs ``chain``, ``law`` and ``adapt_motors``)."""
+
+    chain: Chain
+    law: AdaptationLaw
+    adapt_motors: bool
+
+    @property
+    def n_gains(self) -> int:
+        """Control gains (ξ 6 + K_B 6 per link + k_a per joint, diagonal entries) + adaptation gains."""
+        n = self.chain.n
+        n_motor_gain = (1 if self.law.n_gains(1) == 1 else n) if self.adapt_motors and self.law.n_gains(1) else 0
+        return 6 + 6 * n + n + self.law.n_gains(n) + n_motor_gain
+
+    @property
+    def n_bounds(self) -> int:
+        n = self.chain.n
+        n_motor = 2 * n if self.adapt_motors and self.law.n_bounds(1) else 0
+        return self.law.n_bounds(n) + n_motor
+
+
+class VDCController(TuningCount):
     """VDC with an adaptation law. Gains default to the paper's exoskeleton values (Sec. V):
     ξ = 25 I₆ (in the CLIK), K_Bi = 1.2 I₆, k_ai = 0.1, and the law's own gain (γ = γ_a = 10 for NAL).
 
@@ -61,27 +117,8 @@ class VDCController:
         clik: CLIK | None = None,
         adapt_motors: bool = True,
     ) -> None:
+        phi0, m0, self.K_B, ka, dt = check_vdc_arguments(chain, phi0, motor_inertia0, K_B, k_a, dt)
         n = chain.n
-        phi0 = np.asarray(phi0, dtype=float)
-        if phi0.shape != (n, 10):
-            raise ValueError(f"phi0 must have shape ({n}, 10), one φ per link, got {phi0.shape}")
-        for i in range(n):
-            check_physically_consistent(phi0[i], f"phi0[{i}] ({chain.joint_names[i]})")
-        m0 = np.asarray(motor_inertia0, dtype=float)
-        if m0.shape != (n,) or not np.all(np.isfinite(m0)) or np.any(m0 <= 0.0):
-            raise ValueError(f"motor_inertia0 must be {n} positive numbers (kg·m²), got {motor_inertia0}")
-        if not (np.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be > 0 s, got {dt}")
-        K = np.asarray(K_B, dtype=float)
-        if K.ndim == 3:
-            if K.shape != (n, 6, 6):
-                raise ValueError(f"K_B per link must have shape ({n}, 6, 6), got {K.shape}")
-            self.K_B = np.array([gain_matrix(K[i], 6, f"K_B[{i}]") for i in range(n)])
-        else:
-            self.K_B = np.array([gain_matrix(K, 6, "K_B")] * n)
-        ka = np.broadcast_to(np.asarray(k_a, dtype=float), (n,)).copy()
-        if not np.all(np.isfinite(ka)) or np.any(ka <= 0.0):
-            raise ValueError(f"k_a must be > 0 (scalar or ({n},)), got {k_a}")
         self.k_a = ka
         self.chain = chain
         self.law = law
@@ -109,19 +146,6 @@ class VDCController:
         if not self.adapt_motors:
             return self._motor0.copy()
         return np.array([float(est.phi[0]) for est in self.motors])
-
-    @property
-    def n_gains(self) -> int:
-        """Control gains (ξ 6 + K_B 6 per link + k_a per joint, diagonal entries) + adaptation gains."""
-        n = self.chain.n
-        n_motor_gain = (1 if self.law.n_gains(1) == 1 else n) if self.adapt_motors and self.law.n_gains(1) else 0
-        return 6 + 6 * n + n + self.law.n_gains(n) + n_motor_gain
-
-    @property
-    def n_bounds(self) -> int:
-        n = self.chain.n
-        n_motor = 2 * n if self.adapt_motors and self.law.n_bounds(1) else 0
-        return self.law.n_bounds(n) + n_motor
 
     # -- control -------------------------------------------------------------------------------------
     def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:

@@ -244,15 +244,19 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
         self.task = PoseTrackingTask(self.model, self._site, task_config)
         self.human = Human(self.model, human, human_config)
 
+        self._vel6 = np.zeros(6)
+        self._zero7 = np.zeros(7)
+        self._last_obs = np.zeros(OBS_LAYOUT.size)
+        self._clear_episode_state()
+
+    def _clear_episode_state(self) -> None:
+        """Substep counter, divergence flag and the last substep's torques and wrench, as at an episode start."""
         self._nsub = 0
         self._diverged = False
         self._failure = ""
-        self._vel6 = np.zeros(6)
-        self._zero7 = np.zeros(7)
         self._human_wrench = np.zeros(6)
         self._torque = np.zeros(7)
         self._ll_torque = np.zeros(7)
-        self._last_obs = np.zeros(OBS_LAYOUT.size)
 
     # ------------------------------------------------------------------------------------------------
     def _set_action_space(self) -> Box:
@@ -392,12 +396,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
 
     def reset_model(self) -> np.ndarray:
         rng = self.np_random
-        self._nsub = 0
-        self._diverged = False
-        self._failure = ""
-        self._human_wrench = np.zeros(6)
-        self._torque = np.zeros(7)
-        self._ll_torque = np.zeros(7)
+        self._clear_episode_state()
         s = self._reset_noise_scale
         lo, hi = self.model.jnt_range.T
         qpos = np.clip(self.task.sample_qpos(rng) + rng.uniform(-s, s, size=self.model.nq), lo, hi)
