@@ -5,7 +5,8 @@
 1. trains, in two parallel processes with the same budget and seed, the residual agent (ExoArmResidual-v0)
    and the from-scratch agent (ExoArm-v0), with scripts/train_residual.py's code (runs in OUT/runs/);
 2. evaluates VDC-NAL alone and both agents on the same held-out seeds and human model as the baseline
-   evaluation (seeds SEED … SEED+EPISODES−1);
+   evaluation (seeds EVAL_SEED … EVAL_SEED+EPISODES−1; the training seed only seeds the agents and their
+   training episodes, which start from other seeds, see agents.training);
 3. writes OUT/results.json, OUT/learning_curves.png and prints the table.
 ``--skip-train`` re-evaluates existing runs.
 """
@@ -50,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timesteps", type=int, default=40000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--episodes", type=int, default=6)
+    p.add_argument("--eval-seed", type=int, default=0, help="first held-out evaluation seed (the baseline's: 0)")
     p.add_argument("--human", default="intent")
     p.add_argument("--out", default="results/headline")
     p.add_argument("--skip-train", action="store_true")
@@ -97,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     from agents.evaluation import evaluate_agent
     from exo_gym.evaluation import evaluate_controllers, print_table, write_json
 
-    results = evaluate_controllers(["vdc-nal"], episodes=args.episodes, seed=args.seed, human=args.human)
+    results = evaluate_controllers(["vdc-nal"], episodes=args.episodes, seed=args.eval_seed, human=args.human)
     for label, run in runs.items():
-        results[label] = evaluate_agent(run, episodes=args.episodes, seed=args.seed, human=args.human)
+        results[label] = evaluate_agent(run, episodes=args.episodes, seed=args.eval_seed, human=args.human)
     base = results["vdc-nal"]["pos_rmse_mm_mean"]
     res = results[f"residual-{args.algo}"]["pos_rmse_mm_mean"]
     summary = {

@@ -85,8 +85,9 @@ def paper_section(data: dict[str, Any], source: str) -> list[str]:
 def headline_section(data: dict[str, Any], source: str) -> list[str]:
     cfg = data["config"]
     lines = [
-        f"{cfg['algo'].upper()}, {cfg['timesteps']} agent steps (100 Hz) for each agent, seed {cfg['seed']}, "
-        f"{cfg['episodes']} held-out episodes, human `{cfg['human']}`; training wall time "
+        f"{cfg['algo'].upper()}, {cfg['timesteps']} agent steps (100 Hz) for each agent, training seed {cfg['seed']}, "
+        f"{cfg['episodes']} held-out episodes (seeds {cfg.get('eval_seed', cfg['seed'])}…), human `{cfg['human']}`; "
+        "training wall time "
         f"{data['train_wall_s'] / 60:.1f} min (both agents in parallel), total {data['total_wall_s'] / 60:.1f} min; "
         f"from `{source}`.",
         "",
