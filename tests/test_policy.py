@@ -4,6 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import exo_gym  # noqa: F401  (registers ExoArm-v0)
@@ -14,7 +15,8 @@ N_STEPS = 150  # 0.15 s at 1 kHz
 
 
 def _make(**kw):
-    return gym.make("ExoArm-v0", frame_skip=1, max_episode_steps=N_STEPS, episode_duration=N_STEPS * 1e-3, **kw)
+    env = gym.make("ExoArm-v0", frame_skip=1, max_episode_steps=N_STEPS, episode_duration=N_STEPS * 1e-3, **kw)
+    return Monitor(env)
 
 
 def test_evaluate_policy_runs_and_beats_zero_torque():
