@@ -8,6 +8,10 @@ the first call after ``reset``:
 * ``ComputedTorqueController``: τ = M̂(q) (q̈_r + K_d (q̇_r − q̇) + K_p (q_r − q)) + ĥ(q, q̇) with
   K_p = ω², K_d = 2 ζ ω per joint, M̂ and ĥ from the nominal parameters (Newton–Euler, the same recursion
   as VDC's).
+
+``backend="fast"`` runs the CLIK and the inverse dynamics through the numba VDC kernel (``controllers.fast``)
+with fixed parameters: with q̇_r = q̇ the VDC pass is exactly Newton–Euler inverse dynamics (the feedback
+terms multiply V_r − V = 0), so the torques equal the reference backend's to round-off.
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ class _ReferenceTracker:
     """Shared part: nominal parameters, the CLIK-integrated joint reference, bookkeeping."""
 
     def __init__(self, chain: Chain, phi_nominal: np.ndarray, motor_inertia_nominal: np.ndarray, dt: float,
-                 clik: CLIK | None) -> None:
+                 clik: CLIK | None, backend: str = "reference") -> None:
         phi_nominal = np.asarray(phi_nominal, dtype=float)
         if phi_nominal.shape != (chain.n, 10):
             raise ValueError(f"phi_nominal must have shape ({chain.n}, 10), got {phi_nominal.shape}")
@@ -50,6 +54,30 @@ class _ReferenceTracker:
         self.clik = clik if clik is not None else CLIK(chain)
         self.q_r: np.ndarray | None = None
         self.qd_r = np.zeros(chain.n)
+        if backend == "fast":
+            from controllers.adaptation import FixedLaw
+            from controllers.fast import FastVDCController
+
+            self._kernel: FastVDCController | None = FastVDCController(
+                chain, self.phis, self.motor_inertia, FixedLaw(), dt=self.dt, clik=self.clik, adapt_motors=False
+            )
+        elif backend == "reference":
+            self._kernel = None
+        else:
+            raise ValueError(f"backend must be 'fast' or 'reference', got {backend!r}")
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Newton–Euler inverse dynamics with the nominal parameters."""
+        if self._kernel is not None:
+            return self._kernel.compute_joint(q, qd, qd, qdd)
+        return inverse_dynamics(self.chain, q, qd, qdd, self.phis, self.motor_inertia)
+
+    def _clik(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> tuple[np.ndarray, np.ndarray]:
+        if self._kernel is not None:
+            self._kernel.compute(q, qd, target)
+            return self._kernel.last.qd_r.copy(), self._kernel.last.qdd_r.copy()
+        ck = self.clik.compute(q, qd, target)
+        return ck.qd_r, ck.qdd_r
 
     def reset(self) -> None:
         self.q_r = None
@@ -66,11 +94,11 @@ class _ReferenceTracker:
     def _reference(self, q: np.ndarray, target: CartesianTarget) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self.q_r is None:
             self.q_r = q.copy()
-        ck = self.clik.compute(self.q_r, self.qd_r, target)
+        qd_r, qdd_r = self._clik(self.q_r, self.qd_r, target)
         q_r = self.q_r.copy()
-        self.qd_r = ck.qd_r
-        self.q_r = self.q_r + self.dt * ck.qd_r
-        return q_r, ck.qd_r, ck.qdd_r
+        self.qd_r = qd_r
+        self.q_r = self.q_r + self.dt * qd_r
+        return q_r, qd_r, qdd_r
 
 
 class PDGravityController(_ReferenceTracker):
@@ -78,8 +106,8 @@ class PDGravityController(_ReferenceTracker):
 
     def __init__(self, chain: Chain, phi_nominal: np.ndarray, motor_inertia_nominal: np.ndarray, *,
                  kp: float | np.ndarray = 300.0, zeta: float = 0.7, dt: float = 1e-3,
-                 clik: CLIK | None = None) -> None:
-        super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik)
+                 clik: CLIK | None = None, backend: str = "reference") -> None:
+        super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik, backend)
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (chain.n,)).copy()
         if np.any(self.kp <= 0.0) or not (zeta > 0.0):
             raise ValueError(f"kp must be > 0 and zeta > 0, got kp={kp}, zeta={zeta}")
@@ -92,7 +120,7 @@ class PDGravityController(_ReferenceTracker):
         q, qd = self.chain.check_q(q), self.chain.check_q(qd, "qd")
         q_r, qd_r, _ = self._reference(q, target)
         zero = np.zeros(self.chain.n)
-        gravity = inverse_dynamics(self.chain, q, zero, zero, self.phis, self.motor_inertia)
+        gravity = self.inverse_dynamics(q, zero, zero)
         return gravity + self.kp * (q_r - q) + self.kd * (qd_r - qd)
 
 
@@ -100,8 +128,9 @@ class ComputedTorqueController(_ReferenceTracker):
     """Computed-torque (inverse-dynamics) control with nominal parameters."""
 
     def __init__(self, chain: Chain, phi_nominal: np.ndarray, motor_inertia_nominal: np.ndarray, *,
-                 omega: float = 20.0, zeta: float = 1.0, dt: float = 1e-3, clik: CLIK | None = None) -> None:
-        super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik)
+                 omega: float = 20.0, zeta: float = 1.0, dt: float = 1e-3, clik: CLIK | None = None,
+                 backend: str = "reference") -> None:
+        super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik, backend)
         if not (omega > 0.0 and zeta > 0.0):
             raise ValueError(f"omega and zeta must be > 0, got omega={omega}, zeta={zeta}")
         self.kp = np.full(chain.n, omega**2)
@@ -113,4 +142,4 @@ class ComputedTorqueController(_ReferenceTracker):
         q, qd = self.chain.check_q(q), self.chain.check_q(qd, "qd")
         q_r, qd_r, qdd_r = self._reference(q, target)
         qdd_cmd = qdd_r + self.kd * (qd_r - qd) + self.kp * (q_r - q)
-        return inverse_dynamics(self.chain, q, qd, qdd_cmd, self.phis, self.motor_inertia)
+        return self.inverse_dynamics(q, qd, qdd_cmd)

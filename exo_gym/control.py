@@ -73,8 +73,8 @@ def make_controller(
 ) -> TaskSpaceController:
     """Build one of ``CONTROLLER_NAMES`` for the arm in ``model`` with nominal parameters and the paper's gains.
 
-    ``backend``: "fast" (numba kernel) or "reference" (readable numpy) for the VDC variants; both give the
-    same torques to round-off (tests/test_fast_vdc.py).
+    ``backend``: "fast" (numba kernel) or "reference" (readable numpy); both give the same torques to round-off
+    (tests/test_fast_vdc.py, tests/test_controllers.py).
     """
     if name not in CONTROLLER_NAMES:
         raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
@@ -85,9 +85,9 @@ def make_controller(
     dt = float(model.opt.timestep) if dt is None else float(dt)
     clik = CLIK(chain, xi=xi)
     if name == "pd-gravity":
-        return PDGravityController(chain, phi0, m0, dt=dt, clik=clik)
+        return PDGravityController(chain, phi0, m0, dt=dt, clik=clik, backend=backend)
     if name == "computed-torque":
-        return ComputedTorqueController(chain, phi0, m0, dt=dt, clik=clik)
+        return ComputedTorqueController(chain, phi0, m0, dt=dt, clik=clik, backend=backend)
     law = {
         "vdc-nal": lambda: NaturalAdaptationLaw(gamma, gamma_a),
         "vdc-projection": lambda: ProjectionLaw(projection_rho),

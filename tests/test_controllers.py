@@ -194,3 +194,25 @@ def test_verify_model_script(tmp_path: Path) -> None:
     assert bad.returncode == 2 and "hinge" in bad.stderr
     strict = subprocess.run([sys.executable, script, RRR_XML, "--states", "5", "--tol", "0"], capture_output=True)
     assert strict.returncode in (0, 1)  # tolerance 0 may fail on round-off: the exit code reports it
+
+
+def test_baselines_fast_backend_equals_reference(exo) -> None:
+    """The numba backend of the baselines (CLIK + inverse dynamics through the fixed-parameter VDC kernel)
+    gives the reference torques to round-off along a closed loop."""
+    model, chain = exo
+    phis, Im = link_parameters(model), motor_inertias(model)
+    q0, traj = trajectory_for(chain, np.random.default_rng(4), k=2, move=1.0)
+    for cls in (PDGravityController, ComputedTorqueController):
+        ref, fast = cls(chain, phis, Im), cls(chain, phis, Im, backend="fast")
+        data = mujoco.MjData(model)
+        data.qpos[:] = q0
+        mujoco.mj_forward(model, data)
+        for k in range(200):
+            tgt = traj.sample(k * model.opt.timestep)
+            q, qd = data.qpos.copy(), data.qvel.copy()
+            tau_ref, tau_fast = ref.compute(q, qd, tgt), fast.compute(q, qd, tgt)
+            np.testing.assert_allclose(tau_fast, tau_ref, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(tau_ref).max()))
+            data.ctrl[:] = tau_ref
+            mujoco.mj_step(model, data)
+    with pytest.raises(ValueError, match="backend"):
+        PDGravityController(chain, phis, Im, backend="gpu")
