@@ -44,7 +44,7 @@ def controller_table(results: dict[str, dict[str, Any]]) -> list[str]:
     return rows
 
 
-def baseline_section(data: dict[str, Any], source: str) -> list[str]:
+def baseline_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     cfg = data.get("config", {})
     results = {k: v for k, v in data.items() if k != "config"}
     head = (f"{cfg.get('episodes', '?')} held-out episodes (seeds {cfg.get('seed', 0)}…), human "
@@ -52,7 +52,7 @@ def baseline_section(data: dict[str, Any], source: str) -> list[str]:
     return [head, "", *controller_table(results)]
 
 
-def paper_section(data: dict[str, Any], source: str) -> list[str]:
+def paper_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     f3, exo = data["fig3"], data["exo"]
     paper = exo["paper"]
     joint_rmse = lambda r: ", ".join(f"{x:.2e}" for x in r["rmse_rad"])  # noqa: E731
@@ -82,7 +82,7 @@ def paper_section(data: dict[str, Any], source: str) -> list[str]:
     return lines
 
 
-def headline_section(data: dict[str, Any], source: str) -> list[str]:
+def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     cfg = data["config"]
     lines = [
         f"{cfg['algo'].upper()}, {cfg['timesteps']} agent steps (100 Hz) for each agent, training seed {cfg['seed']}, "
@@ -96,10 +96,18 @@ def headline_section(data: dict[str, Any], source: str) -> list[str]:
         f"Residual agent vs VDC-NAL alone, position RMSE: **{data['residual_pos_rmse_change_pct']:+.1f} %**. "
         "Learning curves: `results/headline/learning_curves.png`.",
     ]
+    others = []
+    for path in sorted(results_dir.glob("headline_seed*/results.json")):
+        d = json.loads(path.read_text())
+        res = d["results"][f"residual-{d['config']['algo']}"]
+        others.append(f"training seed {d['config']['seed']}: residual {_pm(res, 'pos_rmse_mm')} mm, "
+                      f"{d['residual_pos_rmse_change_pct']:+.1f} % (`{path.parent.name}/results.json`)")
+    if others:
+        lines += ["", "The same run with other training seeds (same held-out episodes): " + "; ".join(others) + "."]
     return lines
 
 
-def benchmark_section(data: dict[str, Any], source: str) -> list[str]:
+def benchmark_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     rows = [
         ("`mj_step` of the 7-DoF exo (µs)", "mj_step_us", ".2f"),
         ("VDC-NAL controller step, numba (µs)", "controller_step_us", ".2f"),
@@ -131,7 +139,7 @@ def render(readme: str, results_dir: Path) -> tuple[str, list[str]]:
         path = results_dir / rel
         if not path.exists():
             continue
-        body = "\n".join(fn(json.loads(path.read_text()), f"{results_dir.name}/{rel}"))
+        body = "\n".join(fn(json.loads(path.read_text()), f"{results_dir.name}/{rel}", results_dir))
         pattern = re.compile(rf"(<!-- BEGIN:{name} -->\n).*?(\n<!-- END:{name} -->)", re.S)
         if not pattern.search(readme):
             raise ValueError(f"README has no <!-- BEGIN:{name} --> … <!-- END:{name} --> markers")
