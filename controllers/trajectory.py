@@ -139,3 +139,69 @@ class PoseTrajectory:
         if target.quat @ seg.quat0 < 0.0:
             target = CartesianTarget(target.pos, -target.quat, target.twist, target.accel)
         return target
+
+
+def _quat_mul_many(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise Hamilton products of (N, 4) arrays."""
+    aw, ax, ay, az = a.T
+    bw, bx, by, bz = b.T
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=1,
+    )
+
+
+def sample_many(traj: PoseTrajectory, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``traj.sample`` at many times at once: (pos (N, 3), quat (N, 4), twist (N, 6), accel (N, 6)).
+
+    The same mathematics, vectorised: R(s) = exp(s (r×)) R0 is the quaternion product exp(s r / 2) ⊗ Q0,
+    which stays in Q0's hemisphere (the move turns by at most π), as ``PoseTrajectory.sample`` keeps it.
+    """
+    ts = np.asarray(ts, dtype=float)
+    segs = traj.segments
+    starts = np.array([sg.t0 for sg in segs])
+    idx = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, len(segs) - 1)
+    T = np.array([sg.duration for sg in segs])[idx]
+    tau = np.clip((ts - starts[idx]) / T, 0.0, 1.0)
+    moving = (tau > 0.0) & (tau < 1.0)
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    sd = np.where(moving, 30.0 * tau**2 * (1.0 - tau) ** 2 / T, 0.0)
+    sdd = np.where(moving, 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2, 0.0)
+    p0 = np.array([sg.p0 for sg in segs], dtype=float)[idx]
+    dp = np.array([np.asarray(sg.p1, dtype=float) - np.asarray(sg.p0, dtype=float) for sg in segs])[idx]
+    r = np.array([sg._r for sg in segs])[idx]  # type: ignore[attr-defined]
+    q0 = np.array([sg.quat0 for sg in segs], dtype=float)[idx]
+    half = 0.5 * s[:, None] * r
+    angle = np.linalg.norm(half, axis=1)
+    sinc = np.where(angle > 1e-12, np.sin(angle) / np.where(angle > 1e-12, angle, 1.0), 1.0)
+    dq = np.concatenate([np.cos(angle)[:, None], sinc[:, None] * half], axis=1)
+    quat = _quat_mul_many(dq, q0)
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    pos = p0 + s[:, None] * dp
+    twist = np.concatenate([sd[:, None] * dp, sd[:, None] * r], axis=1)
+    accel = np.concatenate([sdd[:, None] * dp, sdd[:, None] * r], axis=1)
+    return pos, quat, twist, accel
+
+
+class SampledTrajectory:
+    """A trajectory tabulated on the time grid t_k = offset + k·dt (k = 0 … n−1), e.g. every physics substep of
+    an episode. ``sample(t)`` looks on-grid times up (no per-call trigonometry) and samples others exactly;
+    ``shift`` tabulates the trajectory delayed by ``shift`` seconds: sample(t) = traj.sample(t − shift)."""
+
+    def __init__(self, traj: PoseTrajectory, dt: float, n: int, shift: float = 0.0) -> None:
+        if not (dt > 0.0 and n >= 1):
+            raise ValueError(f"need dt > 0 and n >= 1, got dt={dt}, n={n}")
+        self.traj, self.dt, self.n, self.shift = traj, float(dt), int(n), float(shift)
+        ts = np.arange(self.n) * self.dt - self.shift
+        self.pos, self.quat, self.twist, self.accel = sample_many(traj, ts)
+
+    def sample(self, t: float) -> CartesianTarget:
+        k = int(round(t / self.dt))
+        if 0 <= k < self.n and abs(k * self.dt - t) <= 1e-9 * self.dt:
+            return CartesianTarget(self.pos[k], self.quat[k], self.twist[k], self.accel[k])
+        return self.traj.sample(t - self.shift)

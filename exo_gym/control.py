@@ -110,8 +110,9 @@ def target_from_observation(obs: np.ndarray) -> CartesianTarget:
 def min_eig_L(controller: Any) -> float:
     """Smallest eigenvalue of the controller's link pseudo-inertia estimates (constant for fixed parameters)."""
     last = getattr(controller, "last", None)
-    if last is not None and getattr(last, "min_eig_L", None) is not None:
-        return float(np.min(last.min_eig_L))
+    eig = getattr(last, "min_eig_L", None) if last is not None else None  # computed on access by the fast backend
+    if eig is not None:
+        return float(np.min(eig))
     value = getattr(controller, "min_eig_L", None)
     return float(value) if value is not None and not callable(value) else float("nan")
 

@@ -34,6 +34,7 @@ Modes: ``"none"`` (no payload, zero wrench), ``"passive"`` (payload only, zero w
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 
@@ -41,7 +42,7 @@ import mujoco
 import numpy as np
 
 from controllers.rotations import orientation_error
-from controllers.trajectory import CartesianTarget, PoseTrajectory
+from controllers.trajectory import CartesianTarget, PoseTrajectory, SampledTrajectory
 
 HUMAN_MODES = ("none", "passive", "intent")
 INTENT_KINDS = ("follow", "lead", "reach")
@@ -157,6 +158,8 @@ class Human:
         self.model = model
         self.mode = mode
         self.config = config or HumanConfig()
+        self._intended_table: SampledTrajectory | None = None
+        self._disturbance_table: np.ndarray | None = None
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in SEGMENT_BODIES]
         if min(ids) < 0:
             missing = [b for b, i in zip(SEGMENT_BODIES, ids, strict=True) if i < 0]
@@ -196,11 +199,15 @@ class Human:
         rng: np.random.Generator,
         desired: Callable[[float], CartesianTarget] | None = None,
         plan_own_reach: Callable[[np.random.Generator], PoseTrajectory] | None = None,
+        desired_trajectory: PoseTrajectory | None = None,
+        n_substeps: int | None = None,
     ) -> HumanParams:
         """Draw this episode's human and write the payload into the model.
 
         ``desired(t)`` is the task's desired motion; ``plan_own_reach(rng)`` makes the person's own quintic
-        reach (used when the intent is "reach").
+        reach (used when the intent is "reach"). With ``desired_trajectory`` (the PoseTrajectory behind
+        ``desired``) and ``n_substeps``, the intended motion and the tremor/noise are tabulated at every physics
+        substep t_k = k·timestep of the episode (the same numbers, computed once instead of every substep).
         """
         cfg = self.config
         p = HumanParams(mode=self.mode)
@@ -250,11 +257,22 @@ class Human:
             elif desired is None:
                 raise ValueError(f"intent {p.intent!r} needs the desired motion")
         self.params = p
+        self._intended_table = None
+        self._disturbance_table = None
+        if self.mode == "intent" and n_substeps is not None:
+            dt = float(self.model.opt.timestep)
+            if self._own_plan is not None:
+                self._intended_table = SampledTrajectory(self._own_plan, dt, n_substeps)
+            elif desired_trajectory is not None:
+                self._intended_table = SampledTrajectory(desired_trajectory, dt, n_substeps, shift=p.time_shift)
+            self._disturbance_table = self.disturbance(np.arange(n_substeps) * dt)
         return p
 
     # --- wrench ------------------------------------------------------------------------------------
     def intended(self, t: float) -> CartesianTarget:
         """The motion the person intends at time t."""
+        if self._intended_table is not None:
+            return self._intended_table.sample(t)
         if self._own_plan is not None:
             return self._own_plan.sample(t)
         assert self._desired is not None
@@ -273,17 +291,25 @@ class Human:
         out[:, :3] += tremor[:, None] * p.tremor_dir
         return out[0] if np.ndim(t) == 0 else out
 
+    def _disturbance_at(self, t: float) -> np.ndarray:
+        table = self._disturbance_table
+        if table is not None:
+            k = int(round(t / self.model.opt.timestep))
+            if 0 <= k < len(table) and abs(k * self.model.opt.timestep - t) <= 1e-9 * self.model.opt.timestep:
+                return table[k]
+        return self.disturbance(t)
+
     def wrench(self, t: float, pos: np.ndarray, quat: np.ndarray, twist: np.ndarray) -> np.ndarray:
         """The wrench [f; n] (world frame, about the handle point) for handle pose (pos, quat), twist [v; ω]."""
         if self.mode != "intent":
             return self._zero.copy()
         p, cfg = self.params, self.config
         h = self.intended(t)
-        w = self.disturbance(t)
+        w = self._disturbance_at(t)
         f = p.stiffness * (h.pos - pos) + p.damping * (h.twist[:3] - twist[:3]) + w[:3]
         e_o = orientation_error(h.quat, quat)
         n = 2.0 * p.wrist_stiffness * e_o + p.wrist_damping * (h.twist[3:] - twist[3:]) + w[3:]
-        fn, nn = float(np.linalg.norm(f)), float(np.linalg.norm(n))
+        fn, nn = math.sqrt(float(f @ f)), math.sqrt(float(n @ n))
         if fn > cfg.max_force:
             f *= cfg.max_force / fn
         if nn > cfg.max_torque:

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from controllers.rotations import quat_from_mat
-from controllers.trajectory import CartesianTarget, PoseTrajectory
+from controllers.trajectory import CartesianTarget, PoseTrajectory, SampledTrajectory
 
 #: Comfortable joint sub-range (deg) from which configurations are drawn (inside DESIGN.md's limits).
 COMFORT_RANGE_DEG = np.array(
@@ -106,11 +106,14 @@ class PoseTrackingTask:
 
     def reset(self, rng: np.random.Generator, q0: np.ndarray) -> None:
         self.trajectory, self.waypoint_qpos = self.draw_waypoints(rng, q0, self.config.episode_duration)
+        # tabulate the desired motion at every physics substep of the episode (the env samples it each substep)
+        dt = float(self.model.opt.timestep)
+        self._table = SampledTrajectory(self.trajectory, dt, int(round(self.config.episode_duration / dt)) + 2)
 
     def target(self, t: float) -> CartesianTarget:
         if self.trajectory is None:
             raise RuntimeError("call reset() before target()")
-        return self.trajectory.sample(t)
+        return self._table.sample(t)
 
     def summary(self) -> dict[str, float | int]:
         assert self.trajectory is not None

@@ -282,3 +282,20 @@ def test_low_level_nan_torque_is_unstable():
 def test_exports():
     assert exo_gym.ExoArmEnv is ExoArmEnv
     assert os.path.exists(exo_gym.EXO_ARM_XML) and os.path.exists(exo_gym.RRR_XML)
+
+
+def test_tabulated_targets_equal_exact_sampling():
+    """The desired motion and the human's intended motion are tabulated per substep at reset; the table must
+    give what sampling the trajectory at that time gives (to round-off), and off-grid times sample exactly."""
+    env = gym.make("ExoArm-v0").unwrapped
+    env.reset(seed=5)
+    traj = env.task.trajectory
+    for t in (0.0, 0.001, 1.234, 4.5678, 9.999):
+        a, b = env.task.target(t), traj.sample(t)
+        for x, y in ((a.pos, b.pos), (a.quat, b.quat), (a.twist, b.twist), (a.accel, b.accel)):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12)
+    h = env.human
+    shift = h.params.time_shift
+    for t in (0.5, 3.217, 7.0):
+        np.testing.assert_allclose(h.intended(t).pos, traj.sample(t - shift).pos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(h._disturbance_at(t), h.disturbance(t), rtol=0, atol=1e-12)

@@ -407,6 +407,8 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
             rng,
             desired=self.task.target,
             plan_own_reach=lambda g: self.task.draw_waypoints(g, qpos, duration)[0],
+            desired_trajectory=self.task.trajectory,
+            n_substeps=self._n_episode_substeps + 2,
         )
         self.data.qfrc_applied[:] = 0.0
         self.set_state(qpos, qvel)  # mj_forward: kinematics current
