@@ -6,9 +6,13 @@ statistics together), learns with a progress bar and saves ``model.zip`` + ``vec
 ``config.json`` in the output directory. ``resume=True`` continues from the newest checkpoint in that
 directory without losing steps (``reset_num_timesteps=False``) or replay data.
 
-Seeds: the training envs are reset first with ``TRAIN_SEED_OFFSET + 100·seed + i``; the periodic
-evaluation uses ``EVAL_CALLBACK_SEED_OFFSET + seed``; the final comparison (``agents.evaluation``) uses the
-baseline evaluation's seeds 0, 1, … — none of which any training or evaluation-callback episode starts from.
+Seeds: the training envs start from ``TRAIN_SEED_OFFSET + 100·seed + i`` (env i; later episodes continue
+each env's ``np_random`` stream), a resumed run from ``RESUME_SEED_OFFSET + 100·seed + steps + i`` (so it
+does not replay the episodes it has seen); every periodic evaluation runs the same episodes, from
+``EVAL_CALLBACK_SEED_OFFSET + seed``; the final comparison (``agents.evaluation``) uses the baseline
+evaluation's seeds 0, 1, … — none of which any training or evaluation-callback episode starts from. (SB3
+seeds the VecEnv with the model's own ``seed`` when it builds or loads a model; ``train`` re-seeds it
+afterwards, which is what makes the training episodes disjoint from the held-out ones.)
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import yaml
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 import exo_gym  # noqa: F401  (registers the envs)
 
@@ -30,6 +35,7 @@ ALGOS = ("sac", "td3", "ppo")
 BASES = ("vdc-nal", "none")
 TRAIN_SEED_OFFSET = 1000
 EVAL_CALLBACK_SEED_OFFSET = 10_000
+RESUME_SEED_OFFSET = 100_000
 ENV_IDS = {"vdc-nal": "ExoArmResidual-v0", "none": "ExoArm-v0"}
 
 
@@ -83,14 +89,26 @@ def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict[st
     return dict(data[algo])
 
 
+class ResetSeedLog(gym.Wrapper):
+    """Records every explicit seed passed to ``reset`` (``reset_seeds``), to check which episodes an agent saw."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.reset_seeds: list[int] = []
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self.reset_seeds.append(int(seed))
+        return self.env.reset(seed=seed, options=options)
+
+
 def make_env_fn(env_id: str, seed: int, env_kwargs: dict[str, Any], monitor_dir: str | None = None):
     def _init() -> gym.Env:
         from stable_baselines3.common.monitor import Monitor
 
-        env = gym.make(env_id, **env_kwargs)
+        env = ResetSeedLog(gym.make(env_id, **env_kwargs))
         env = Monitor(env, filename=None if monitor_dir is None else str(Path(monitor_dir) / f"{seed}"))
-        env.reset(seed=seed)
-        env.action_space.seed(seed)
+        env.action_space.seed(seed)  # the episodes are seeded by ``train`` through VecEnv.seed
         return env
 
     return _init
@@ -130,44 +148,54 @@ def latest_checkpoint(out: Path) -> tuple[int, Path] | None:
     return max(found) if found else None
 
 
-def checkpoint_callback(save_path: Path, every: int):
+class FixedEpisodesEvalCallback(EvalCallback):
+    """EvalCallback that re-seeds its env before every evaluation, so each point of the learning curve is
+    measured on the same episodes (policy change, not episode change)."""
+
+    def __init__(self, eval_seed: int, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.eval_seed = int(eval_seed)
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            self.eval_env.seed(self.eval_seed)
+        return super()._on_step()
+
+
+class RolloutCheckpointCallback(BaseCallback):
     """Saves model, replay buffer and VecNormalize statistics at the end of a rollout once ``every`` env steps
-    have passed since the last save. Unlike SB3's CheckpointCallback (which fires inside the step, before
-    the step's transition is stored) nothing is lost on resume: the buffer holds every counted step."""
-    from stable_baselines3.common.callbacks import BaseCallback
+    have passed since the last save. Unlike SB3's CheckpointCallback (which fires inside the step, before the
+    step's transition is stored) nothing is lost on resume: the buffer holds every counted step."""
 
-    class RolloutCheckpoint(BaseCallback):
-        def __init__(self) -> None:
-            super().__init__()
-            self.last = 0
+    def __init__(self, save_path: Path, every: int) -> None:
+        super().__init__()
+        self.save_path, self.every, self.last = Path(save_path), int(every), 0
 
-        def _on_training_start(self) -> None:
-            self.last = int(self.model.num_timesteps)
+    def _on_training_start(self) -> None:
+        self.last = int(self.model.num_timesteps)
 
-        def _on_step(self) -> bool:
-            return True
+    def _on_step(self) -> bool:
+        return True
 
-        def _on_rollout_end(self) -> None:
-            steps = int(self.model.num_timesteps)
-            if steps - self.last < every:
-                return
-            self.last = steps
-            save_path.mkdir(parents=True, exist_ok=True)
-            self.model.save(str(save_path / f"rl_model_{steps}_steps.zip"))
-            if getattr(self.model, "replay_buffer", None) is not None:
-                self.model.save_replay_buffer(str(save_path / f"rl_model_replay_buffer_{steps}_steps.pkl"))
-            vn = self.model.get_vec_normalize_env()
-            if vn is not None:
-                vn.save(str(save_path / f"rl_model_vecnormalize_{steps}_steps.pkl"))
-
-    return RolloutCheckpoint()
+    def _on_rollout_end(self) -> None:
+        steps = int(self.model.num_timesteps)
+        if steps - self.last < self.every:
+            return
+        self.last = steps
+        self.save_path.mkdir(parents=True, exist_ok=True)
+        self.model.save(str(self.save_path / f"rl_model_{steps}_steps.zip"))
+        if getattr(self.model, "replay_buffer", None) is not None:
+            self.model.save_replay_buffer(str(self.save_path / f"rl_model_replay_buffer_{steps}_steps.pkl"))
+        vn = self.model.get_vec_normalize_env()
+        if vn is not None:
+            vn.save(str(self.save_path / f"rl_model_vecnormalize_{steps}_steps.pkl"))
 
 
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Train (or resume) one agent; returns a summary with the paths written."""
     import torch
     from stable_baselines3 import PPO, SAC, TD3
-    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
@@ -219,7 +247,13 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 f"hyperparameters {sorted(hp)} are not all accepted by {algo_cls.__name__}: {exc}"
             ) from exc
 
-    eval_cb = EvalCallback(
+    # SB3 has just seeded the training envs with the model's seed (= the held-out seeds 0, 1, … for seed 0)
+    if ckpt is None:
+        env.seed(TRAIN_SEED_OFFSET + 100 * cfg.seed)
+    else:
+        env.seed(RESUME_SEED_OFFSET + 100 * cfg.seed + int(model.num_timesteps))
+    eval_cb = FixedEpisodesEvalCallback(
+        EVAL_CALLBACK_SEED_OFFSET + cfg.seed,
         eval_env,
         n_eval_episodes=cfg.eval_episodes,
         eval_freq=max(cfg.eval_freq // n_envs, 1),
@@ -228,7 +262,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         deterministic=True,
         verbose=0,
     )
-    ckpt_cb = checkpoint_callback(out / "checkpoints", cfg.checkpoint_freq)
+    ckpt_cb = RolloutCheckpointCallback(out / "checkpoints", cfg.checkpoint_freq)
     remaining = max(total - int(model.num_timesteps), 0)
     if remaining > 0:
         model.learn(
@@ -238,6 +272,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             reset_num_timesteps=ckpt is None,
             tb_log_name=f"{cfg.algo}_{cfg.base}",
         )
+    reset_seeds = sorted({s for seeds in env.get_attr("reset_seeds") for s in seeds})
     model.save(str(out / "model.zip"))
     if normalize:
         env.save(str(out / "vecnormalize.pkl"))
@@ -247,6 +282,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         "hyperparams": load_hyperparams(cfg.env_id, cfg.algo, cfg.hyperparams),
         "num_timesteps": int(model.num_timesteps),
         "resumed_from": None if ckpt is None else int(ckpt[0]),
+        "training_reset_seeds": reset_seeds,
         "normalize": normalize,
         "model": str(out / "model.zip"),
         "vecnormalize": str(out / "vecnormalize.pkl") if normalize else None,

@@ -23,16 +23,17 @@ from controllers.rotations import (
 )
 
 
-def quintic_profile(t: float, duration: float) -> tuple[float, float, float]:
-    """Minimum-jerk path parameter s(t) ∈ [0, 1] and its first two time derivatives."""
-    if duration <= 0.0:
+def quintic_profile(t: float | np.ndarray, duration: float | np.ndarray):
+    """Minimum-jerk path parameter s(t) ∈ [0, 1] and its first two time derivatives (scalars or arrays)."""
+    if np.any(np.asarray(duration) <= 0.0):
         raise ValueError(f"duration must be > 0 s, got {duration}")
-    tau = min(max(t / duration, 0.0), 1.0)
+    tau = np.clip(np.asarray(t, dtype=float) / duration, 0.0, 1.0)
+    moving = (tau > 0.0) & (tau < 1.0)
     s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    if t <= 0.0 or t >= duration:
-        return s, 0.0, 0.0
-    sd = 30.0 * tau**2 * (1.0 - tau) ** 2 / duration
-    sdd = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / duration**2
+    sd = np.where(moving, 30.0 * tau**2 * (1.0 - tau) ** 2 / duration, 0.0)
+    sdd = np.where(moving, 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / duration**2, 0.0)
+    if s.ndim == 0:
+        return float(s), float(sd), float(sdd)
     return s, sd, sdd
 
 
@@ -166,12 +167,7 @@ def sample_many(traj: PoseTrajectory, ts: np.ndarray) -> tuple[np.ndarray, np.nd
     segs = traj.segments
     starts = np.array([sg.t0 for sg in segs])
     idx = np.clip(np.searchsorted(starts, ts, side="right") - 1, 0, len(segs) - 1)
-    T = np.array([sg.duration for sg in segs])[idx]
-    tau = np.clip((ts - starts[idx]) / T, 0.0, 1.0)
-    moving = (tau > 0.0) & (tau < 1.0)
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    sd = np.where(moving, 30.0 * tau**2 * (1.0 - tau) ** 2 / T, 0.0)
-    sdd = np.where(moving, 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / T**2, 0.0)
+    s, sd, sdd = quintic_profile(ts - starts[idx], np.array([sg.duration for sg in segs])[idx])
     p0 = np.array([sg.p0 for sg in segs], dtype=float)[idx]
     dp = np.array([np.asarray(sg.p1, dtype=float) - np.asarray(sg.p0, dtype=float) for sg in segs])[idx]
     r = np.array([sg._r for sg in segs])[idx]  # type: ignore[attr-defined]

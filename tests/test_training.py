@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from agents.evaluation import evaluate_agent, load_agent
-from agents.training import TrainConfig, latest_checkpoint, load_hyperparams, train
+from agents.training import TRAIN_SEED_OFFSET, TrainConfig, latest_checkpoint, load_hyperparams, train
 
 ENV_KWARGS = {"episode_duration": 0.5}  # 50 agent steps per episode
 
@@ -46,6 +46,8 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
     )
     first = train(TrainConfig(timesteps=128, **common))
     assert first["num_timesteps"] >= 128
+    # training episodes start from their own seeds, never from the held-out evaluation seeds 0, 1, …
+    assert first["training_reset_seeds"] and min(first["training_reset_seeds"]) >= TRAIN_SEED_OFFSET
     steps, ckpt = latest_checkpoint(out)
     assert ckpt.exists() and (out / "model.zip").exists() and (out / "vecnormalize.pkl").exists()
     model, obs_rms, config = load_agent(out)
@@ -54,6 +56,8 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
         assert model.replay_buffer.size() == steps  # every counted step is in the saved buffer
     second = train(TrainConfig(timesteps=256, resume=True, **common))
     assert second["resumed_from"] == steps
+    assert min(second["training_reset_seeds"]) >= TRAIN_SEED_OFFSET
+    assert not set(second["training_reset_seeds"]) & set(first["training_reset_seeds"])  # no replay on resume
     assert second["num_timesteps"] >= 256
     model2, _, _ = load_agent(out)
     assert model2.num_timesteps == second["num_timesteps"]
