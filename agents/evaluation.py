@@ -23,7 +23,8 @@ from exo_gym.evaluation import EpisodeLog, run_episode, summarize
 
 
 def load_agent(run_dir: str | Path) -> tuple[Any, Any, dict[str, Any]]:
-    """(model, obs_rms or None, config) of a training run directory (or a model .zip next to config.json)."""
+    """(model, VecNormalize statistics or None, config) of a training run directory (or a model .zip next to
+    config.json)."""
     from stable_baselines3 import PPO, SAC, TD3
 
     path = Path(run_dir)
@@ -35,23 +36,22 @@ def load_agent(run_dir: str | Path) -> tuple[Any, Any, dict[str, Any]]:
     config = json.loads(cfg_path.read_text())
     algo = config["config"]["algo"]
     model = {"sac": SAC, "td3": TD3, "ppo": PPO}[algo].load(str(model_path), device="cpu")
-    obs_rms = None
+    normalizer = None
     vn = run / "vecnormalize.pkl"
     if config.get("normalize") and vn.exists():
         with vn.open("rb") as f:
-            venv = pickle.load(f)
-        obs_rms = (venv.obs_rms, float(venv.clip_obs), float(venv.epsilon))
-    return model, obs_rms, config
+            normalizer = pickle.load(f)  # a VecNormalize without its venv: normalize_obs() works on its own
+        normalizer.training = False
+    return model, normalizer, config
 
 
-def agent_policy(model: Any, obs_rms: Any):
+def agent_policy(model: Any, normalizer: Any):
     """act(obs) -> action of the deterministic policy, normalising the observation as in training."""
 
     def act(obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, dtype=np.float64)
-        if obs_rms is not None:
-            rms, clip, eps = obs_rms
-            o = np.clip((o - rms.mean) / np.sqrt(rms.var + eps), -clip, clip)
+        if normalizer is not None:
+            o = normalizer.normalize_obs(o)
         action, _ = model.predict(o.astype(np.float32), deterministic=True)
         return action
 
@@ -67,7 +67,7 @@ def evaluate_agent(
     logs_out: list[EpisodeLog] | None = None,
 ) -> dict[str, Any]:
     """Summary metrics of a saved agent over the held-out seeds (same keys as the classical controllers')."""
-    model, obs_rms, config = load_agent(run_dir)
+    model, normalizer, config = load_agent(run_dir)
     env_kwargs = dict(config["config"].get("env_kwargs") or {})
     if human is not None:
         env_kwargs["human"] = human
@@ -75,7 +75,7 @@ def evaluate_agent(
         env_kwargs["episode_duration"] = episode_duration
     env = gym.make(config["env_id"], **env_kwargs).unwrapped
     controller = getattr(env, "controller", None)
-    act = agent_policy(model, obs_rms)
+    act = agent_policy(model, normalizer)
     logs = [
         run_episode(env, act, seed + k, min_eig=(lambda: min_eig_L(controller)) if controller is not None else None)
         for k in range(episodes)

@@ -434,6 +434,16 @@ class _ProjectionMotorEstimator(Estimator):
         return _readonly(self._phi)
 
     @property
+    def lower(self) -> np.ndarray:
+        """Lower bound of Î (1,), read-only."""
+        return _readonly(self._lo)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bound of Î (1,), read-only."""
+        return _readonly(self._hi)
+
+    @property
     def min_eig(self) -> float:
         return float(self._phi[0])
 

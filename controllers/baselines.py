@@ -50,6 +50,9 @@ class _ReferenceTracker:
         self.chain = chain
         self.phis = phi_nominal
         self.motor_inertia = np.asarray(motor_inertia_nominal, dtype=float)
+        m = self.motor_inertia
+        if m.shape != (chain.n,) or not np.all(np.isfinite(m)) or np.any(m <= 0.0):
+            raise ValueError(f"motor_inertia_nominal must be {chain.n} positive numbers (kg·m²), got {m}")
         self.dt = float(dt)
         self.clik = clik if clik is not None else CLIK(chain)
         self.q_r: np.ndarray | None = None
@@ -109,7 +112,7 @@ class PDGravityController(_ReferenceTracker):
                  clik: CLIK | None = None, backend: str = "reference") -> None:
         super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik, backend)
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (chain.n,)).copy()
-        if np.any(self.kp <= 0.0) or not (zeta > 0.0):
+        if not np.all(np.isfinite(self.kp)) or np.any(self.kp <= 0.0) or not (np.isfinite(zeta) and zeta > 0.0):
             raise ValueError(f"kp must be > 0 and zeta > 0, got kp={kp}, zeta={zeta}")
         Md = np.diag(mass_matrix(chain, self.phis, self.motor_inertia, self.clik.q_preferred))
         self.kd = 2.0 * zeta * np.sqrt(self.kp * Md)
@@ -131,7 +134,7 @@ class ComputedTorqueController(_ReferenceTracker):
                  omega: float = 20.0, zeta: float = 1.0, dt: float = 1e-3, clik: CLIK | None = None,
                  backend: str = "reference") -> None:
         super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik, backend)
-        if not (omega > 0.0 and zeta > 0.0):
+        if not (np.isfinite(omega) and np.isfinite(zeta) and omega > 0.0 and zeta > 0.0):
             raise ValueError(f"omega and zeta must be > 0, got omega={omega}, zeta={zeta}")
         self.kp = np.full(chain.n, omega**2)
         self.kd = np.full(chain.n, 2.0 * zeta * omega)

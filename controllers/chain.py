@@ -62,6 +62,18 @@ class Chain:
         n = axes.shape[0] if axes.ndim == 2 else -1
         if axes.ndim != 2 or axes.shape[1] != 3 or n < 1:
             raise ValueError(f"axes must have shape (n>=1, 3), got {axes.shape}")
+        for name, arr in (("axes", axes), ("anchors", self.anchors), ("fixed_R", self.fixed_R),
+                          ("fixed_p", self.fixed_p), ("gravity_up", self.gravity_up)):  # fmt: skip
+            if not np.all(np.isfinite(np.asarray(arr, dtype=float))):
+                raise ValueError(f"{name} must be finite, got {arr}")
+        if np.shape(self.gravity_up) != (3,):
+            raise ValueError(f"gravity_up must have shape (3,), got {np.shape(self.gravity_up)}")
+        for name, lim in (("lower", self.lower), ("upper", self.upper)):
+            if lim is not None and np.shape(lim) != (n,):
+                raise ValueError(f"{name} joint limits must have shape ({n},), got {np.shape(lim)}")
+        lo, hi = self.lower, self.upper
+        if lo is not None and hi is not None and np.any(np.asarray(lo) > np.asarray(hi)):
+            raise ValueError(f"joint limits must satisfy lower <= upper, got {self.lower} > {self.upper}")
         norms = np.linalg.norm(axes, axis=1)
         if np.any(np.abs(norms - 1.0) > 1e-9):
             raise ValueError(f"joint axes must be unit vectors, got norms {norms}")

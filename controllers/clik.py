@@ -29,7 +29,7 @@ from controllers.chain import (
     geometric_jacobian,
     geometric_jacobian_derivative,
 )
-from controllers.rotations import check_unit_quaternion, quat_conj, quat_from_mat, quat_mul
+from controllers.rotations import check_unit_quaternion, orientation_error, quat_conj, quat_from_mat, quat_mul
 from controllers.trajectory import CartesianTarget
 
 
@@ -49,6 +49,15 @@ def gain_matrix(value: float | np.ndarray, size: int, name: str) -> np.ndarray:
     return G
 
 
+def check_target(target: CartesianTarget) -> None:
+    """ValueError unless the target has finite pos (3), a unit quat (4), finite twist (6) and accel (6)."""
+    for name, size in (("pos", 3), ("twist", 6), ("accel", 6)):
+        x = np.asarray(getattr(target, name), dtype=float)
+        if x.shape != (size,) or not np.all(np.isfinite(x)):
+            raise ValueError(f"target {name} must be {size} finite numbers, got {getattr(target, name)}")
+    check_unit_quaternion(target.quat, "target quaternion")
+
+
 @dataclass
 class CLIKResult:
     qd_r: np.ndarray  # (n,)
@@ -64,8 +73,7 @@ def pose_error(target: CartesianTarget, kin: Kinematics) -> tuple[np.ndarray, np
     quat_d = np.asarray(target.quat, dtype=float)
     if quat_d @ quat < 0.0:
         quat_d = -quat_d
-    q_e = quat_mul(quat_d, quat_conj(quat))
-    return np.concatenate([target.pos - kin.p_ee, q_e[1:]]), quat_d, quat
+    return np.concatenate([target.pos - kin.p_ee, orientation_error(quat_d, quat)]), quat_d, quat
 
 
 class CLIK:
@@ -94,7 +102,7 @@ class CLIK:
         self.q_preferred = chain.check_q(q_preferred, "q_preferred")
 
     def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> CLIKResult:
-        check_unit_quaternion(target.quat, "target quaternion")
+        check_target(target)
         kin = forward_kinematics(self.chain, q, qd)
         J = geometric_jacobian(kin)
         Jd = geometric_jacobian_derivative(kin)

@@ -932,11 +932,7 @@ class FastDiagnostics:
 
 
 def _motor_bounds(est) -> tuple[float, float]:
-    lo = getattr(est, "lower", None)
-    hi = getattr(est, "upper", None)
-    if lo is None or hi is None:
-        lo, hi = est._lo, est._hi  # the projection motor estimator keeps its box privately
-    return float(np.reshape(lo, -1)[0]), float(np.reshape(hi, -1)[0])
+    return float(np.reshape(est.lower, -1)[0]), float(np.reshape(est.upper, -1)[0])
 
 
 class FastVDCController(TuningCount):

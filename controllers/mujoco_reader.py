@@ -13,7 +13,12 @@ from typing import Any
 import numpy as np
 
 from controllers.chain import Chain
-from controllers.rigid_body import phi_from_mass_com_inertia, phi_from_pseudo_inertia, pseudo_inertia
+from controllers.rigid_body import (
+    phi_from_mass_com_inertia,
+    phi_from_pseudo_inertia,
+    pseudo_inertia,
+    transform_pseudo_inertia,
+)
 from controllers.rotations import mat_from_quat
 
 
@@ -37,6 +42,12 @@ def _chain_bodies(model: Any) -> list[int]:
                 "only hinge joints on a fixed base are supported"
             )
         b = int(model.jnt_bodyid[j])
+        name = mj.mj_id2name(model, mj.mjtObj.mjOBJ_JOINT, j)
+        if model.qpos0[model.jnt_qposadr[j]] != 0.0:
+            raise ValueError(
+                f"joint {j} ({name!r}) has ref = {model.qpos0[model.jnt_qposadr[j]]:g}: MuJoCo turns hinges by "
+                "q − ref, the chain reader assumes ref = 0 (remove ref, or re-pose the body in the MJCF)"
+            )
         if bodies and b == bodies[-1]:
             raise ValueError(f"body {b} has more than one joint; one hinge per body is supported")
         bodies.append(b)
@@ -50,7 +61,9 @@ def _chain_bodies(model: Any) -> list[int]:
                     "serial chain (branches are not supported)"
                 )
             b = int(model.body_parentid[b])
-    # no other jointed bodies hang off the chain
+    gravcomp = [int(b) for b in range(model.nbody) if model.body_gravcomp[b] != 0.0]
+    if gravcomp:
+        raise ValueError(f"bodies {gravcomp} have gravcomp ≠ 0 (MuJoCo's gravity compensation); VDC does not model it")
     return bodies
 
 
@@ -129,10 +142,7 @@ def link_parameters(model: Any) -> np.ndarray:
         L = np.zeros((4, 4))
         for b in range(1, model.nbody):
             if _attached_to(model, b, link):
-                R, p = _pose_in(model, b, link)
-                H = np.eye(4)
-                H[:3, :3], H[:3, 3] = R, p
-                L += H @ pseudo_inertia(body_phi(model, b)) @ H.T
+                L += transform_pseudo_inertia(pseudo_inertia(body_phi(model, b)), *_pose_in(model, b, link))
         phis[i] = phi_from_pseudo_inertia(L)
     return phis
 
@@ -167,6 +177,8 @@ def max_rel_error_vs_mj_inverse(model: Any, n_states: int = 50, seed: int = 0, e
 
     from controllers.recursion import inverse_dynamics
 
+    if n_states < 1:
+        raise ValueError(f"n_states must be >= 1, got {n_states}")
     mj = _mujoco()
     m = copy.deepcopy(model)
     m.dof_damping[:] = 0.0

@@ -106,13 +106,15 @@ class PoseTrajectory:
         k = positions.shape[0]
         if positions.ndim != 2 or positions.shape[1] != 3 or k < 2:
             raise ValueError(f"positions must have shape (K>=2, 3), got {positions.shape}")
+        if not np.all(np.isfinite(positions)):
+            raise ValueError(f"positions must be finite, got {positions}")
         if quats.shape != (k, 4):
             raise ValueError(f"quats must have shape ({k}, 4), got {quats.shape}")
-        if move_times.shape != (k - 1,) or np.any(move_times <= 0.0):
-            raise ValueError(f"move_times must be {k - 1} positive durations, got {move_times}")
+        if move_times.shape != (k - 1,) or not np.all(np.isfinite(move_times)) or np.any(move_times <= 0.0):
+            raise ValueError(f"move_times must be {k - 1} finite positive durations, got {move_times}")
         holds = np.zeros(k - 1) if hold_times is None else np.atleast_1d(np.asarray(hold_times, dtype=float))
-        if holds.shape != (k - 1,) or np.any(holds < 0.0):
-            raise ValueError(f"hold_times must be {k - 1} non-negative durations, got {holds}")
+        if holds.shape != (k - 1,) or not np.all(np.isfinite(holds)) or np.any(holds < 0.0):
+            raise ValueError(f"hold_times must be {k - 1} finite non-negative durations, got {holds}")
         # Keep consecutive quaternions in one hemisphere so the observation does not jump sign.
         quats = quats.copy()
         for i in range(1, k):

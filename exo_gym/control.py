@@ -145,8 +145,9 @@ class ControllerPolicy:
     (39,) observation or a batch (N, 39) (SB3's ``evaluate_policy`` passes a DummyVecEnv batch). One
     controller per env index, created by ``factory()``; its adaptation state persists between calls and is
     reset where ``episode_start`` is True. Actions are float32 (the action space's dtype) unless ``dtype``
-    says otherwise (float64 keeps the torque exact to round-off). Run it at the env's physics rate
-    (``frame_skip=1``): the controllers assume their sample time ``dt`` elapses between calls.
+    says otherwise (float64 keeps the torque exact to round-off). The controllers assume that their sample
+    time ``dt`` elapses between calls: ``from_env`` sets it to the env's step (frame_skip × timestep); run them
+    at the physics rate (``frame_skip=1``, the paper's 1 ms) — at frame_skip=10 the torque is held for 10 ms.
     """
 
     def __init__(
@@ -163,6 +164,7 @@ class ControllerPolicy:
     def from_env(cls, env: Any, name: str = "vdc-nal", dtype: Any = np.float32, **kwargs: Any) -> ControllerPolicy:
         """Policy for ``env`` (a Gymnasium ExoArm env, wrapped or not) driven by controller ``name``."""
         base = env.unwrapped
+        kwargs.setdefault("dt", base.dt)  # one control step per env step: frame_skip × timestep
         return cls(lambda: make_controller(name, base.model, **kwargs), base.torque_limits, dtype)
 
     def reset(self) -> None:

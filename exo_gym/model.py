@@ -63,6 +63,16 @@ def arm_info(model: mujoco.MjModel, site: str = HANDLE_SITE) -> ArmInfo:
     """Read the arm's joints, symmetric torque limits (from actuator ctrlrange × gear) and the end-effector site."""
     joint_names = tuple(model.joint(j).name for j in range(model.njnt))
     actuator_names = tuple(model.actuator(a).name for a in range(model.nu))
+    # the env writes joint torques straight into ctrl: actuator i must be a gear-1 motor on joint i
+    for a in range(model.nu):
+        trn, joint, gear = int(model.actuator_trntype[a]), int(model.actuator_trnid[a, 0]), model.actuator_gear[a]
+        if trn != int(mujoco.mjtTrn.mjTRN_JOINT) or joint != a or gear[0] != 1.0 or np.any(gear[1:] != 0.0):
+            raise ValueError(
+                f"actuator {a} ({actuator_names[a]!r}) must be a joint motor with gear 1 on joint {a}; got "
+                f"transmission {mujoco.mjtTrn(trn).name} on joint {joint} with gear {gear[0]:g}"
+            )
+        if not model.actuator_ctrllimited[a]:
+            raise ValueError(f"actuator {a} ({actuator_names[a]!r}) needs a ctrlrange (the torque limit)")
     lo, hi = model.actuator_ctrlrange.T * model.actuator_gear[:, 0]
     if not np.allclose(-lo, hi):
         raise ValueError(f"actuator ctrlrange must be symmetric, got {model.actuator_ctrlrange}")

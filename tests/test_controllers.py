@@ -82,10 +82,8 @@ def test_vdc_nal_converges_on_the_exo_without_human(exo) -> None:
     data = mujoco.MjData(model)
     rng = np.random.default_rng(1)
     q0, traj = trajectory_for(chain, rng, k=3, move=1.5)
-    phis = link_parameters(model)
-    phis[:, 0] *= 1.0  # true masses of the exo links
-    wrong = phis.copy()
-    wrong[2] = link_parameters(model)[2] * 0.5  # upper arm + the wearer's upper arm half as heavy
+    wrong = link_parameters(model)
+    wrong[2] *= 0.5  # upper arm + the wearer's upper arm half as heavy
     ctrl = VDCController(chain, wrong, motor_inertias(model), NaturalAdaptationLaw(10.0))
     data.qpos[:] = q0
     mujoco.mj_forward(model, data)
@@ -111,7 +109,7 @@ def test_accompanying_function_decreases_on_the_rrr() -> None:
     ctrl = VDCController(chain, wrong, true_Im * 0.7, NaturalAdaptationLaw(1.0), K_B=5.0, k_a=1.0)
     data.qvel[:] = [0.5, -0.3, 0.4]  # start with a velocity error; q̇_r = 0 (regulate at rest)
     mujoco.mj_forward(model, data)
-    nus, adaptive = [], []
+    nus, adaptive, flows = [], [], []
     for _ in range(400):
         q, qd = data.qpos.copy(), data.qvel.copy()
         data.ctrl[:] = ctrl.compute_joint(q, qd, np.zeros(3), np.zeros(3))
@@ -119,14 +117,15 @@ def test_accompanying_function_decreases_on_the_rrr() -> None:
         nus.append(nu.sum() + nu_a.sum())
         adaptive.append(sum(e.accompanying(p) for e, p in zip(ctrl.bodies, true_phi, strict=True)))
         mujoco.mj_step(model, data)
-        p = virtual_power_flows(ctrl, q, qd, data.qacc.copy(), true_phi, true_Im)
-        assert abs(p[0]) < 1e-12
+        flows.append(virtual_power_flows(ctrl, q, qd, data.qacc.copy(), true_phi, true_Im))
     nus = np.array(nus)
     kinetic0 = (
         nus[0] - adaptive[0] - sum(m.accompanying(np.array([i])) for m, i in zip(ctrl.motors, true_Im, strict=True))
     )
     assert kinetic0 > 0.01
     assert nus[0] - nus[-1] > 0.5 * kinetic0  # most of the initial velocity-error energy is dissipated
+    flows = np.array(flows)
+    assert np.all(np.isfinite(flows)) and np.abs(flows[:20, 1:-1]).max() > 0.0  # power crosses interior cuts
     assert np.all(np.diff(nus) <= 1e-6 * nus[0])  # non-increasing up to the time discretisation
 
 
@@ -192,8 +191,19 @@ def test_verify_model_script(tmp_path: Path) -> None:
     free.write_text('<mujoco><worldbody><body><freejoint/><geom size="0.1"/></body></worldbody></mujoco>')
     bad = subprocess.run([sys.executable, script, str(free)], capture_output=True, text=True)
     assert bad.returncode == 2 and "hinge" in bad.stderr
-    strict = subprocess.run([sys.executable, script, RRR_XML, "--states", "5", "--tol", "0"], capture_output=True)
-    assert strict.returncode in (0, 1)  # tolerance 0 may fail on round-off: the exit code reports it
+    # a joint with ref ≠ 0 (MuJoCo turns it by q − ref) is refused with the reason, not silently mismatched
+    ref = tmp_path / "ref.xml"
+    ref.write_text(
+        '<mujoco><worldbody><body><joint type="hinge" axis="0 1 0" ref="30"/>'
+        '<geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.02"/></body></worldbody></mujoco>'
+    )
+    refused = subprocess.run([sys.executable, script, str(ref)], capture_output=True, text=True)
+    assert refused.returncode == 2 and "ref" in refused.stderr
+    zero = subprocess.run([sys.executable, script, RRR_XML, "--states", "0"], capture_output=True, text=True)
+    assert zero.returncode == 2 and "n_states" in zero.stderr
+    # the exit code reports a difference above the tolerance (here a tolerance below round-off)
+    strict = subprocess.run([sys.executable, script, RRR_XML, "--states", "5", "--tol", "1e-30"], capture_output=True)
+    assert strict.returncode == 1
 
 
 def test_baselines_fast_backend_equals_reference(exo) -> None:

@@ -114,18 +114,23 @@ def test_tremor_and_noise_spectrum(seed):
 
 
 def test_wrench_is_applied_at_the_handle_point():
-    env = _make()
+    """The joint forces the env applied in the last substep are J_handleᵀ [f; n] of the reported wrench, with the
+    Jacobian of the handle point at the state the substep started from (world frame, moment about the handle)."""
+    env = _make(frame_skip=1)
     env.reset(seed=4)
-    env.step(np.zeros(7, dtype=np.float32))
-    m, d = env.model, env.data
-    # qfrc_applied of the last substep equals J_handleᵀ [f; n] at the state it was computed for
-    mujoco.mj_forward(m, d)  # harmless: the check below only uses the returned wrench and the Jacobian
+    for _ in range(50):
+        env.step(np.zeros(7, dtype=np.float32))
+    m = env.model
+    q_before = env.data.qpos.copy()
+    _, _, _, _, info = env.step(np.zeros(7, dtype=np.float32))
+    w = info["human_wrench"]
+    assert np.linalg.norm(w[:3]) > 0.1  # the person is pushing
+    scratch = mujoco.MjData(m)
+    scratch.qpos[:] = q_before
+    mujoco.mj_forward(m, scratch)
     jp, jr = np.zeros((3, 7)), np.zeros((3, 7))
-    w = env.human.wrench(env.time, *env.handle_pose(), env.handle_twist())
-    mujoco.mj_jacSite(m, d, jp, jr, env.arm.site_id)
-    q = np.zeros(7)
-    mujoco.mj_applyFT(m, d, w[:3], w[3:], d.site_xpos[env.arm.site_id], env.arm.site_body_id, q)
-    np.testing.assert_allclose(q, jp.T @ w[:3] + jr.T @ w[3:], atol=1e-10)
+    mujoco.mj_jacSite(m, scratch, jp, jr, env.arm.site_id)
+    np.testing.assert_allclose(env.data.qfrc_applied, jp.T @ w[:3] + jr.T @ w[3:], rtol=1e-9, atol=1e-9)
     env.close()
 
 

@@ -43,8 +43,15 @@ def test_residual_scaling_and_clipping() -> None:
     np.testing.assert_allclose(info["residual_torque"], np.clip(a, -1, 1) * 0.2 * lim, rtol=1e-6)
     np.testing.assert_allclose(info["torque"], np.clip(info["vdc_torque"] + info["residual_torque"], -lim, lim))
     assert info["min_eig_L"] > 0.0
-    # a huge VDC torque demand is clipped to the limits: saturate by a residual on top of a large torque
-    assert np.all(np.abs(info["torque"]) <= lim + 1e-12)
+    # a full-scale residual pushing the same way as the VDC torque saturates: the sum is clipped to the limits
+    env = gym.make("ExoArmResidual-v0", residual_scale=1.0, **SHORT).unwrapped
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(7, dtype=np.float32))
+    _, _, _, _, info = env.step(np.sign(info["vdc_torque"]).astype(np.float32))
+    np.testing.assert_allclose(info["torque"], np.clip(info["vdc_torque"] + info["residual_torque"], -lim, lim))
+    saturated = np.abs(info["vdc_torque"] + info["residual_torque"]) > lim
+    assert saturated.any()
+    np.testing.assert_allclose(np.abs(info["torque"][saturated]), lim[saturated])
 
 
 def test_bad_actions_and_kwargs() -> None:

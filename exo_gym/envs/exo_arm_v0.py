@@ -226,6 +226,11 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
             **kwargs,
         )
         self.model.opt.timestep = float(timestep)
+        if self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
+            raise ValueError(
+                "the RK4 integrator is not supported: the env steps with mj_step1/mj_step2 (to apply the low-level "
+                "controller and the human wrench every substep), which MuJoCo runs as Euler; use Euler or implicit"
+            )
         self.metadata = {
             "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
             "render_fps": int(np.round(1.0 / self.dt)),
