@@ -1,125 +1,14 @@
-"""The headline residual-RL experiment: residual agent on VDC-NAL vs VDC-NAL alone vs RL from scratch.
+"""The headline residual-RL experiment: residual SAC on VDC-NAL vs VDC-NAL alone vs SAC from scratch, the same
+training budget, the same held-out episodes and human as the baseline evaluation.
 
-    python scripts/headline_residual.py --timesteps 40000 --out results/headline
+    python scripts/headline_residual.py --timesteps 30000 --out results/headline
 
-1. trains, in two parallel processes with the same budget and seed, the residual agent (ExoArmResidual-v0)
-   and the from-scratch agent (ExoArm-v0), with scripts/train_residual.py's code (runs in OUT/runs/);
-2. evaluates VDC-NAL alone and both agents on the same held-out seeds and human model as the baseline
-   evaluation (seeds EVAL_SEED … EVAL_SEED+EPISODES−1; the training seed only seeds the agents and their
-   training episodes, which start from other seeds, see agents.training);
-3. writes OUT/results.json, OUT/learning_curves.png and prints the table.
-``--skip-train`` re-evaluates existing runs.
+Writes OUT/results.json and OUT/learning_curves.png; the logic lives in ``agents.headline``.
 """
 
-from __future__ import annotations
-
-import argparse
-import subprocess
 import sys
-import time
-from pathlib import Path
 
-
-def learning_curves(runs: dict[str, Path], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    import numpy as np
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for label, run in runs.items():
-        f = run / "eval" / "evaluations.npz"
-        if not f.exists():
-            continue
-        d = np.load(f)
-        r = d["results"]
-        ax.plot(d["timesteps"], r.mean(axis=1), label=label)
-        ax.fill_between(d["timesteps"], r.mean(axis=1) - r.std(axis=1), r.mean(axis=1) + r.std(axis=1), alpha=0.2)
-    ax.set_xlabel("environment steps (100 Hz)")
-    ax.set_ylabel("evaluation return (held-out episodes)")
-    ax.set_title("Learning curves")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--algo", default="sac", choices=("sac", "td3", "ppo"))
-    p.add_argument("--timesteps", type=int, default=40000)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--episodes", type=int, default=6)
-    p.add_argument("--eval-seed", type=int, default=0, help="first held-out evaluation seed (the baseline's: 0)")
-    p.add_argument("--human", default="intent")
-    p.add_argument("--out", default="results/headline")
-    p.add_argument("--skip-train", action="store_true")
-    p.add_argument("--eval-freq", type=int, default=5000)
-    args = p.parse_args(argv)
-
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    runs = {
-        f"residual-{args.algo}": out / "runs" / f"{args.algo}_residual",
-        f"scratch-{args.algo}": out / "runs" / f"{args.algo}_scratch",
-    }
-    t0 = time.time()
-    if not args.skip_train:
-        script = str(Path(__file__).resolve().parent / "train_residual.py")
-        procs = []
-        for i, (base, run) in enumerate(zip(("vdc-nal", "none"), runs.values(), strict=True)):
-            cmd = [
-                sys.executable,
-                script,
-                "--algo",
-                args.algo,
-                "--base",
-                base,
-                "--timesteps",
-                str(args.timesteps),
-                "--seed",
-                str(args.seed),
-                "--out",
-                str(run),
-                "--human",
-                args.human,
-                "--eval-freq",
-                str(args.eval_freq),
-            ]
-            if i:
-                cmd.append("--no-progress")  # one progress bar on the terminal
-            procs.append(subprocess.Popen(cmd))
-        codes = [pr.wait() for pr in procs]
-        if any(codes):
-            print(f"training failed: exit codes {codes}", file=sys.stderr)
-            return 1
-    train_s = time.time() - t0
-
-    from agents.evaluation import evaluate_agent
-    from exo_gym.evaluation import evaluate_controllers, print_table, write_json
-
-    results = evaluate_controllers(["vdc-nal"], episodes=args.episodes, seed=args.eval_seed, human=args.human)
-    for label, run in runs.items():
-        results[label] = evaluate_agent(run, episodes=args.episodes, seed=args.eval_seed, human=args.human)
-    base = results["vdc-nal"]["pos_rmse_mm_mean"]
-    res = results[f"residual-{args.algo}"]["pos_rmse_mm_mean"]
-    summary = {
-        "config": vars(args),
-        "train_wall_s": train_s,
-        "total_wall_s": time.time() - t0,
-        "residual_pos_rmse_change_pct": 100.0 * (res - base) / base,
-        "results": results,
-    }
-    write_json(str(out / "results.json"), summary)
-    learning_curves(runs, out / "learning_curves.png")
-    print_table(results, title=f"Residual RL headline ({args.timesteps} steps each, {args.episodes} held-out episodes)")
-    print(
-        f"residual vs VDC-NAL position RMSE: {summary['residual_pos_rmse_change_pct']:+.1f} %  "
-        f"(train {train_s / 60:.1f} min, total {summary['total_wall_s'] / 60:.1f} min)"
-    )
-    return 0
-
+from agents.headline import main
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

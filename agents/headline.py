@@ -1,0 +1,108 @@
+"""The headline residual-RL experiment: residual agent on VDC-NAL vs VDC-NAL alone vs RL from scratch.
+
+    python scripts/headline_residual.py --timesteps 30000 --out results/headline
+
+The library behind ``scripts/headline_residual.py``.
+
+1. trains, in two parallel processes with the same budget and seed, the residual agent (ExoArmResidual-v0)
+   and the from-scratch agent (ExoArm-v0), with scripts/train_residual.py's code (runs in OUT/runs/);
+2. evaluates VDC-NAL alone and both agents on the same held-out seeds and human model as the baseline
+   evaluation (seeds EVAL_SEED … EVAL_SEED+EPISODES−1; the training seed only seeds the agents and their
+   training episodes, which start from other seeds, see agents.training);
+3. writes OUT/results.json, OUT/learning_curves.png and prints the table.
+``--skip-train`` re-evaluates existing runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+
+def learning_curves(runs: dict[str, Path], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for label, run in runs.items():
+        f = run / "eval" / "evaluations.npz"
+        if not f.exists():
+            continue
+        d = np.load(f)
+        r = d["results"]
+        ax.plot(d["timesteps"], r.mean(axis=1), label=label)
+        ax.fill_between(d["timesteps"], r.mean(axis=1) - r.std(axis=1), r.mean(axis=1) + r.std(axis=1), alpha=0.2)
+    ax.set_xlabel("environment steps (100 Hz)")
+    ax.set_ylabel("evaluation return (held-out episodes)")
+    ax.set_title("Learning curves")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--algo", default="sac", choices=("sac", "td3", "ppo"))
+    p.add_argument("--timesteps", type=int, default=40000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=6)
+    p.add_argument("--eval-seed", type=int, default=0, help="first held-out evaluation seed (the baseline's: 0)")
+    p.add_argument("--human", default="intent")
+    p.add_argument("--out", default="results/headline")
+    p.add_argument("--skip-train", action="store_true")
+    p.add_argument("--eval-freq", type=int, default=5000)
+    args = p.parse_args(argv)
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = {
+        f"residual-{args.algo}": out / "runs" / f"{args.algo}_residual",
+        f"scratch-{args.algo}": out / "runs" / f"{args.algo}_scratch",
+    }
+    t0 = time.time()
+    if not args.skip_train:
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+
+        from agents.training import TrainConfig, train
+
+        configs = [
+            TrainConfig(algo=args.algo, base=base, timesteps=args.timesteps, seed=args.seed, out=str(run),
+                        eval_freq=args.eval_freq, env_kwargs={"human": args.human}, progress_bar=(i == 0))
+            for i, (base, run) in enumerate(zip(("vdc-nal", "none"), runs.values(), strict=True))
+        ]  # fmt: skip
+        # one process per agent (2 cores); one progress bar on the terminal
+        with ProcessPoolExecutor(max_workers=len(configs), mp_context=get_context("spawn")) as pool:
+            for summary in pool.map(train, configs):
+                print(f"trained {summary['env_id']}: {summary['num_timesteps']} steps -> {summary['model']}")
+    train_s = time.time() - t0
+
+    from agents.evaluation import evaluate_agent
+    from exo_gym.evaluation import evaluate_controllers, print_table, write_json
+
+    results = evaluate_controllers(["vdc-nal"], episodes=args.episodes, seed=args.eval_seed, human=args.human)
+    for label, run in runs.items():
+        results[label] = evaluate_agent(run, episodes=args.episodes, seed=args.eval_seed, human=args.human)
+    base = results["vdc-nal"]["pos_rmse_mm_mean"]
+    res = results[f"residual-{args.algo}"]["pos_rmse_mm_mean"]
+    summary = {
+        "config": vars(args),
+        "train_wall_s": train_s,
+        "total_wall_s": time.time() - t0,
+        "residual_pos_rmse_change_pct": 100.0 * (res - base) / base,
+        "results": results,
+    }
+    write_json(str(out / "results.json"), summary)
+    learning_curves(runs, out / "learning_curves.png")
+    print_table(results, title=f"Residual RL headline ({args.timesteps} steps each, {args.episodes} held-out episodes)")
+    print(
+        f"residual vs VDC-NAL position RMSE: {summary['residual_pos_rmse_change_pct']:+.1f} %  "
+        f"(train {train_s / 60:.1f} min, total {summary['total_wall_s'] / 60:.1f} min)"
+    )
+    return 0
+
