@@ -20,26 +20,39 @@ import time
 from pathlib import Path
 
 
-def learning_curves(runs: dict[str, Path], path: Path) -> None:
+def learning_curves(runs: dict[str, Path], path: Path, vdc_nal_pos_rmse_mm: float | None = None) -> None:
+    """Evaluation return and position RMSE of the periodic held-out evaluations, per run."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, (ax_r, ax_p) = plt.subplots(1, 2, figsize=(11, 4))
     for label, run in runs.items():
         f = run / "eval" / "evaluations.npz"
-        if not f.exists():
-            continue
-        d = np.load(f)
-        r = d["results"]
-        ax.plot(d["timesteps"], r.mean(axis=1), label=label)
-        ax.fill_between(d["timesteps"], r.mean(axis=1) - r.std(axis=1), r.mean(axis=1) + r.std(axis=1), alpha=0.2)
-    ax.set_xlabel("environment steps (100 Hz)")
-    ax.set_ylabel("evaluation return (held-out episodes)")
-    ax.set_title("Learning curves")
-    ax.legend()
+        if f.exists():
+            d = np.load(f)
+            r = d["results"]
+            ax_r.plot(d["timesteps"], r.mean(axis=1), label=label)
+            ax_r.fill_between(d["timesteps"], r.mean(axis=1) - r.std(axis=1), r.mean(axis=1) + r.std(axis=1),
+                              alpha=0.2)  # fmt: skip
+        f = run / "eval" / "pos_rmse.npz"
+        if f.exists():
+            d = np.load(f)
+            ax_p.plot(d["timesteps"], d["pos_rmse_mm"], marker="o", label=label)
+    if vdc_nal_pos_rmse_mm is not None:
+        ax_p.axhline(vdc_nal_pos_rmse_mm, color="k", ls="--", lw=1, label="VDC-NAL alone (final held-out episodes)")
+    ax_r.set_xlabel("environment steps (100 Hz)")
+    ax_r.set_ylabel("return (reward incl. control cost)")
+    ax_r.set_title("Periodic evaluation: return")
+    ax_p.set_xlabel("environment steps (100 Hz)")
+    ax_p.set_ylabel("position RMSE (mm)")
+    ax_p.set_yscale("log")
+    ax_p.set_title("Periodic evaluation: position RMSE")
+    for ax in (ax_r, ax_p):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -98,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         "results": results,
     }
     write_json(str(out / "results.json"), summary)
-    learning_curves(runs, out / "learning_curves.png")
+    learning_curves(runs, out / "learning_curves.png", base)
     print_table(results, title=f"Residual RL headline ({args.timesteps} steps each, {args.episodes} held-out episodes)")
     print(
         f"residual vs VDC-NAL position RMSE: {summary['residual_pos_rmse_change_pct']:+.1f} %  "

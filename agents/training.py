@@ -150,16 +150,37 @@ def latest_checkpoint(out: Path) -> tuple[int, Path] | None:
 
 class FixedEpisodesEvalCallback(EvalCallback):
     """EvalCallback that re-seeds its env before every evaluation, so each point of the learning curve is
-    measured on the same episodes (policy change, not episode change)."""
+    measured on the same episodes (policy change, not episode change), and that also logs the position RMSE of
+    each evaluation (``info["pos_error"]`` over all its steps) to ``<log_path>/pos_rmse.npz`` (timesteps,
+    pos_rmse_mm): the return mixes tracking with the control cost of the residual."""
 
     def __init__(self, eval_seed: int, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.eval_seed = int(eval_seed)
+        self._pos_errors: list[float] = []
+        self.pos_rmse_timesteps: list[int] = []
+        self.pos_rmse_mm: list[float] = []
+
+    def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
+        super()._log_success_callback(locals_, globals_)
+        self._pos_errors.append(float(locals_["info"]["pos_error"]))
 
     def _on_step(self) -> bool:
-        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+        evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+        if evaluating:
             self.eval_env.seed(self.eval_seed)
-        return super()._on_step()
+            self._pos_errors = []
+        keep_going = super()._on_step()
+        if evaluating and self._pos_errors:
+            self.pos_rmse_timesteps.append(int(self.num_timesteps))
+            self.pos_rmse_mm.append(1e3 * float(np.sqrt(np.mean(np.square(self._pos_errors)))))
+            if self.log_path is not None:
+                np.savez(
+                    str(Path(self.log_path).parent / "pos_rmse.npz"),
+                    timesteps=np.array(self.pos_rmse_timesteps),
+                    pos_rmse_mm=np.array(self.pos_rmse_mm),
+                )
+        return keep_going
 
 
 class RolloutCheckpointCallback(BaseCallback):

@@ -67,6 +67,8 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
         assert model2.replay_buffer.size() == s2  # nothing lost across the resume
     evals = np.load(out / "eval" / "evaluations.npz")
     assert len(evals["timesteps"]) >= 1
+    pos = np.load(out / "eval" / "pos_rmse.npz")
+    assert len(pos["timesteps"]) >= 1 and np.all(np.isfinite(pos["pos_rmse_mm"])) and np.all(pos["pos_rmse_mm"] > 0)
     result = evaluate_agent(out, episodes=1, episode_duration=0.3)
     assert np.isfinite(result["pos_rmse_mm_mean"]) and result["episodes"] == 1
     assert json.loads((out / "config.json").read_text())["env_id"] == "ExoArmResidual-v0"
