@@ -183,6 +183,34 @@ def print_fig3(runs: dict[str, dict[str, Any]], stress: dict[str, dict[str, Any]
     Console(width=180).print(t)
 
 
+HUMAN_ABLATION: dict[str, dict[str, Any]] = {
+    "default human (follow intent)": {"human": "intent"},
+    "payload only (human=passive)": {"human": "passive"},
+    "tremor and noise only (no impedance)": {
+        "human": "intent",
+        "human_options": {"stiffness_range": (0.0, 0.0), "damping_range": (0.0, 0.0),
+                          "wrist_stiffness_range": (0.0, 0.0), "wrist_damping_range": (0.0, 0.0)},
+    },
+    "no wrist torque (translational impedance, tremor, force noise)": {
+        "human": "intent",
+        "human_options": {"wrist_stiffness_range": (0.0, 0.0), "wrist_damping_range": (0.0, 0.0),
+                          "noise_torque_rms_range": (0.0, 0.0)},
+    },
+}  # fmt: skip
+"""Which part of the simulated person costs VDC-NAL its orientation accuracy (the same held-out seeds each)."""
+
+
+def human_ablation(episodes: int, seed: int, duration: float, progress: bool) -> dict[str, dict[str, float]]:
+    """VDC-NAL with the paper's gains under each ``HUMAN_ABLATION`` setting: position/orientation RMSE, force."""
+    out = {}
+    for label, kw in HUMAN_ABLATION.items():
+        r = evaluate_controllers(["vdc-nal"], episodes=episodes, seed=seed, episode_duration=duration,
+                                 progress=progress, **kw)["vdc-nal"]  # fmt: skip
+        out[label] = {k: r[k] for k in ("pos_rmse_mm_mean", "pos_rmse_mm_std", "ori_rmse_deg_mean",
+                                         "ori_rmse_deg_std", "rms_human_force", "unstable")}  # fmt: skip
+    return out
+
+
 def print_exo(exo: dict[str, Any]) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -257,6 +285,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         progress=not args.no_progress,
         logs_out=logs,
     )
+    ablation = human_ablation(args.episodes, args.seed, args.exo_duration, not args.no_progress)
     t_exo = time.perf_counter() - t1
     nal = exo_ctrl["vdc-nal"]
     exo = {
@@ -269,8 +298,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "episodes": args.episodes,
         "duration_s": args.exo_duration,
         "controllers": {k: {kk: vv for kk, vv in v.items() if kk != "per_episode"} for k, v in exo_ctrl.items()},
+        "human_ablation": ablation,
     }
     print_exo(exo)
+    for label, r in ablation.items():
+        print(f"human ablation, VDC-NAL, {label}: "
+              f"position {r['pos_rmse_mm_mean']:.2f} ± {r['pos_rmse_mm_std']:.2f} mm, "
+              f"orientation {r['ori_rmse_deg_mean']:.2f} ± {r['ori_rmse_deg_std']:.2f} deg, "
+              f"RMS handle force {r['rms_human_force']:.1f} N")
     print_table(exo_ctrl, title="Exo runs in detail")
     for path in plot_results(logs, args.out):
         print(f"wrote {path}")

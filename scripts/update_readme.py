@@ -79,6 +79,16 @@ def paper_section(data: dict[str, Any], source: str, results_dir: Path) -> list[
         f"| paper, hardware (Sec. V) | {_pm(paper, 'pos_rmse_mm', '.1f')} | {_pm(paper, 'ori_rmse_deg')} |",
         f"| this simulation, VDC-NAL | {_pm(exo, 'pos_rmse_mm', '.1f')} | {_pm(exo, 'ori_rmse_deg')} |",
     ]
+    if "human_ablation" in exo:
+        lines += [
+            "",
+            "Which part of the simulated person costs the orientation accuracy (VDC-NAL, same episodes):",
+            "",
+            "| simulated person | position RMSE (mm) | orientation RMSE (deg) | RMS handle force (N) |",
+            "|---|---|---|---|",
+        ]
+        lines += [f"| {label} | {_pm(r, 'pos_rmse_mm')} | {_pm(r, 'ori_rmse_deg')} | {r['rms_human_force']:.1f} |"
+                  for label, r in exo["human_ablation"].items()]  # fmt: skip
     return lines
 
 
