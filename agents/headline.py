@@ -16,12 +16,14 @@ The library behind ``scripts/headline_residual.py``.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
 
-def learning_curves(runs: dict[str, Path], path: Path, vdc_nal_pos_rmse_mm: float | None = None) -> None:
-    """Evaluation return and position RMSE of the periodic held-out evaluations, per run."""
+def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, float] | None = None) -> None:
+    """Evaluation return and position RMSE of the periodic evaluations, per run; ``reference``: VDC-NAL alone on
+    the same episodes (``agents.training.zero_residual_on_eval_episodes``)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -41,8 +43,9 @@ def learning_curves(runs: dict[str, Path], path: Path, vdc_nal_pos_rmse_mm: floa
         if f.exists():
             d = np.load(f)
             ax_p.plot(d["timesteps"], d["pos_rmse_mm"], marker="o", label=label)
-    if vdc_nal_pos_rmse_mm is not None:
-        ax_p.axhline(vdc_nal_pos_rmse_mm, color="k", ls="--", lw=1, label="VDC-NAL alone (final held-out episodes)")
+    if reference is not None:
+        ax_r.axhline(reference["mean_return"], color="k", ls="--", lw=1, label="VDC-NAL alone (same episodes)")
+        ax_p.axhline(reference["pos_rmse_mm"], color="k", ls="--", lw=1, label="VDC-NAL alone (same episodes)")
     ax_r.set_xlabel("environment steps (100 Hz)")
     ax_r.set_ylabel("return (reward incl. control cost)")
     ax_r.set_title("Periodic evaluation: return")
@@ -94,6 +97,10 @@ def main(argv: list[str] | None = None) -> int:
             for summary in pool.map(train, configs):
                 print(f"trained {summary['env_id']}: {summary['num_timesteps']} steps -> {summary['model']}")
     train_s = time.time() - t0
+    previous = out / "results.json"
+    if args.skip_train and previous.exists():  # keep the wall time of the run that trained these agents
+        train_s = float(json.loads(previous.read_text())["train_wall_s"])
+    t_eval = time.time()
 
     from agents.evaluation import evaluate_agent
     from exo_gym.evaluation import evaluate_controllers, print_table, write_json
@@ -106,12 +113,28 @@ def main(argv: list[str] | None = None) -> int:
     summary = {
         "config": vars(args),
         "train_wall_s": train_s,
-        "total_wall_s": time.time() - t0,
+        "total_wall_s": train_s + time.time() - t_eval,
         "residual_pos_rmse_change_pct": 100.0 * (res - base) / base,
         "results": results,
     }
+    from agents.training import TrainConfig, zero_residual_on_eval_episodes
+
+    reference = zero_residual_on_eval_episodes(
+        TrainConfig(seed=args.seed, eval_freq=args.eval_freq, env_kwargs={"human": args.human})
+    )
+    summary["periodic_eval_reference_vdc_nal"] = reference
+    summary["periodic_eval_pos_rmse_mm"] = {}
+    for label, run in runs.items():
+        f = run / "eval" / "pos_rmse.npz"
+        if f.exists():
+            import numpy as np
+
+            d = np.load(f)
+            summary["periodic_eval_pos_rmse_mm"][label] = {
+                "timesteps": d["timesteps"].tolist(), "pos_rmse_mm": d["pos_rmse_mm"].tolist()
+            }
     write_json(str(out / "results.json"), summary)
-    learning_curves(runs, out / "learning_curves.png", base)
+    learning_curves(runs, out / "learning_curves.png", reference)
     print_table(results, title=f"Residual RL headline ({args.timesteps} steps each, {args.episodes} held-out episodes)")
     print(
         f"residual vs VDC-NAL position RMSE: {summary['residual_pos_rmse_change_pct']:+.1f} %  "

@@ -183,6 +183,26 @@ class FixedEpisodesEvalCallback(EvalCallback):
         return keep_going
 
 
+def zero_residual_on_eval_episodes(cfg: TrainConfig) -> dict[str, float]:
+    """VDC-NAL alone (a zero residual) on exactly the episodes every periodic evaluation of ``cfg`` runs: the
+    reference line of the learning curves (same seeding as ``FixedEpisodesEvalCallback``)."""
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    class ZeroResidual:
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            return np.zeros((len(obs), 7), dtype=np.float32), state
+
+    env = make_vec_env(ENV_IDS["vdc-nal"], 1, EVAL_CALLBACK_SEED_OFFSET + cfg.seed, cfg.env_kwargs)
+    env.seed(EVAL_CALLBACK_SEED_OFFSET + cfg.seed)
+    errors: list[float] = []
+    returns, _ = evaluate_policy(
+        ZeroResidual(), env, n_eval_episodes=cfg.eval_episodes, return_episode_rewards=True,
+        callback=lambda local, _glob: errors.append(float(local["info"]["pos_error"])),
+    )  # fmt: skip
+    env.close()
+    return {"pos_rmse_mm": 1e3 * float(np.sqrt(np.mean(np.square(errors)))), "mean_return": float(np.mean(returns))}
+
+
 class RolloutCheckpointCallback(BaseCallback):
     """Saves model, replay buffer and VecNormalize statistics at the end of a rollout once ``every`` env steps
     have passed since the last save. Unlike SB3's CheckpointCallback (which fires inside the step, before the

@@ -106,6 +106,13 @@ def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> li
         f"Residual agent vs VDC-NAL alone, position RMSE: **{data['residual_pos_rmse_change_pct']:+.1f} %**. "
         "Learning curves: `results/headline/learning_curves.png`.",
     ]
+    ref, periodic = data.get("periodic_eval_reference_vdc_nal"), data.get("periodic_eval_pos_rmse_mm", {})
+    if ref and periodic:
+        last = "; ".join(
+            f"{k} {v['pos_rmse_mm'][-1]:.2f} mm after {v['timesteps'][-1]} steps" for k, v in periodic.items()
+        )
+        lines += ["", f"On the periodic evaluation's own fixed episodes VDC-NAL alone has {ref['pos_rmse_mm']:.2f} mm "
+                      f"position RMSE; {last}."]
     others = []
     for path in sorted(results_dir.glob("headline_seed*/results.json")):
         d = json.loads(path.read_text())
