@@ -227,6 +227,7 @@ class Counting:
         self.resets = 0
         self.out = np.asarray(torque, dtype=float)
         self.last_obs = None
+        self.history = []
 
     def reset(self):
         self.resets += 1
@@ -235,6 +236,7 @@ class Counting:
         assert observation.shape == (39,) and observation.dtype == np.float64
         self.calls += 1
         self.last_obs = observation.copy()
+        self.history.append(self.last_obs)
         return self.out
 
 
@@ -247,8 +249,14 @@ def test_low_level_controller_called_every_substep():
     assert ctl.calls == 7
     env.step(np.zeros(7, np.float32))
     assert ctl.calls == 14
-    # the observation it sees at the last substep is the one of the state before that substep
-    assert ctl.last_obs[OBS_LAYOUT.qpos].shape == (7,)
+    # the observation it sees at a substep is the state before that substep, with the target of that time
+    q, qd, t = env.data.qpos.copy(), env.data.qvel.copy(), env.time
+    env.step(np.zeros(7, np.float32))
+    seen = [o for o in ctl.history[-7:]]
+    np.testing.assert_array_equal(seen[0][OBS_LAYOUT.qpos], q)
+    np.testing.assert_array_equal(seen[0][OBS_LAYOUT.qvel], qd)
+    np.testing.assert_allclose(seen[0][OBS_LAYOUT.target_pos], env.task.target(t).pos, rtol=0, atol=1e-15)
+    assert not np.array_equal(seen[0][OBS_LAYOUT.qpos], seen[-1][OBS_LAYOUT.qpos])  # it moves between substeps
     env.reset(seed=1)
     assert ctl.resets == 2
 
