@@ -70,10 +70,12 @@ class PoseTrackingTask:
         return d.site_xpos[self.site_id].copy(), quat_from_mat(d.site_xmat[self.site_id].reshape(3, 3))
 
     def sample_qpos(self, rng: np.random.Generator, previous: np.ndarray | None = None) -> np.ndarray:
-        """A comfortable configuration whose handle is in front of the shoulder (rejection sampling)."""
+        """A comfortable configuration whose handle is in front of the shoulder (rejection sampling, 100 tries).
+
+        With ``previous`` and no success the arm stays where it is (``previous`` itself, a hold); without
+        ``previous`` and no success the task options are impossible and a ValueError says so."""
         lo, hi = self.comfort_range.T
         step = np.radians(self.config.max_joint_step_deg)
-        q = lo
         for _ in range(100):
             if previous is None:
                 q = rng.uniform(lo, hi)
@@ -82,7 +84,12 @@ class PoseTrackingTask:
             pos, _ = self.handle_pose(q)
             if pos[0] - self.config.shoulder_pos[0] >= self.config.min_forward_x:
                 return q
-        return q
+        if previous is not None:
+            return np.asarray(previous, dtype=float).copy()
+        raise ValueError(
+            f"no configuration in the comfort range puts the handle min_forward_x = {self.config.min_forward_x} m "
+            "in front of the shoulder; lower task_options['min_forward_x'] or move 'shoulder_pos'"
+        )
 
     def draw_waypoints(
         self, rng: np.random.Generator, q0: np.ndarray, duration: float

@@ -307,3 +307,10 @@ def test_tabulated_targets_equal_exact_sampling():
     for t in (0.5, 3.217, 7.0):
         np.testing.assert_allclose(h.intended(t).pos, traj.sample(t - shift).pos, rtol=0, atol=1e-12)
         np.testing.assert_allclose(h._disturbance_at(t), h.disturbance(t), rtol=0, atol=1e-12)
+
+
+def test_impossible_task_options_are_refused():
+    with pytest.raises(ValueError, match="min_forward_x"):
+        gym.make("ExoArm-v0", task_options={"min_forward_x": 5.0}).reset(seed=0)
+    with pytest.raises(ValueError, match="invalid or unknown"):
+        gym.make("ExoArm-v0", human_options={"stiffness_range": 5.0})

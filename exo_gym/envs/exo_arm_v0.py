@@ -202,8 +202,11 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
         try:
             human_config = HumanConfig(**(human_options or {}))
             task_config = TaskConfig(episode_duration=float(episode_duration), **(task_options or {}))
-        except TypeError as e:
-            raise ValueError(f"unknown human_options/task_options key: {e}") from e
+        except TypeError as e:  # an unknown key, or a value of the wrong type inside the config checks
+            raise ValueError(
+                f"invalid or unknown human_options/task_options ({e}); see exo_gym.human.HumanConfig and "
+                "exo_gym.task.TaskConfig for the keys and their types"
+            ) from e
 
         self._reset_noise_scale = float(reset_noise_scale)
         self._pos_error_weight = float(pos_error_weight)
