@@ -71,7 +71,8 @@ W_RJ, W_RJP, W_RB, W_AW, W_CW, W_OW, W_CV, W_J, W_JD = 0, 9, 12, 21, 24, 27, 30,
 W_FS, W_S, W_NEW, W_NPHI, W_NIM, W_Z, W_ZD, W_T1, W_T2, W_SM, W_KAP, W_KAPM = (
     45, 51, 61, 77, 87, 88, 89, 90, 91, 92, 93, 94)
 W_QDR_, W_QDDR_ = 95, 96  # q̇_r, q̈_r staged for the recursion
-WW = 97
+W_RT = 97  # world rotation of {T_{i-1}} (= R_world of link i−1 · fixed_R[i]), shared by FK and the recursion
+WW = 106
 # X: scratch vector
 X_A, X_LC, X_E, X_Y, X_YD, X_B, X_W1, X_CV, X_T1, X_T2 = 0, 36, 72, 78, 84, 90, 96, 102, 108, 114
 X_R, X_P, X_W, X_V, X_T9, X_Q, X_QD, X_QE = 120, 129, 132, 135, 138, 147, 151, 155
@@ -125,20 +126,22 @@ def _joint_transforms(q, C, Wk, X):
             for k in range(3):
                 acc += w[W_RJ + 3 * r + k] * C[i, C_AN + k]
             w[W_RJP + r] = C[i, C_AN + r] - acc
-        # R_world = R_world @ fixed_R[i] @ Rj
-        for r in range(3):
-            for k in range(3):
-                acc = 0.0
-                for j in range(3):
-                    acc += X[X_R + 3 * r + j] * C[i, C_FR + 3 * j + k]
-                X[X_T9 + 3 * r + k] = acc
-        for r in range(3):
-            for k in range(3):
-                acc = 0.0
-                for j in range(3):
-                    acc += X[X_T9 + 3 * r + j] * w[W_RJ + 3 * j + k]
-                w[W_RB + 3 * r + k] = acc
-                X[X_R + 3 * r + k] = acc
+        # R_T = R_world @ fixed_R[i] (kept for the FK in _clik); R_world = R_T @ Rj
+        _matmul3(X, X_R, C[i], C_FR, w, W_RT)
+        _matmul3(w, W_RT, w, W_RJ, w, W_RB)
+        for k in range(9):
+            X[X_R + k] = w[W_RB + k]
+
+
+@njit(cache=True)
+def _matmul3(A, ao, B, bo, out, oo):
+    """out[oo:oo+9] = A[ao:ao+9] @ B[bo:bo+9] for row-major 3×3 blocks of flat arrays (out may not alias A/B)."""
+    for r in range(3):
+        for k in range(3):
+            acc = 0.0
+            for j in range(3):
+                acc += A[ao + 3 * r + j] * B[bo + 3 * j + k]
+            out[oo + 3 * r + k] = acc
 
 
 @njit(cache=True)
@@ -188,16 +191,13 @@ def _clik(q, qd, pos, quat, twist, accel, C, G, Wk, X, out):
         X[X_V + 1] += w2 * e0 - w0 * e2
         X[X_V + 2] += w0 * e1 - w1 * e0
         X[X_P], X[X_P + 1], X[X_P + 2] = p0, p1, p2
-        for r in range(3):
-            for k in range(3):
-                acc = 0.0
-                for j in range(3):
-                    acc += X[X_R + 3 * r + j] * C[i, C_FR + 3 * j + k]
-                X[X_T9 + 3 * r + k] = acc
-        for k in range(9):
-            X[X_R + k] = X[X_T9 + k]
-        if i == n:
+        if i == n:  # the end-effector frame: R_ee = R_world of the last link @ fixed_R[n]
+            _matmul3(X, X_R, C[n], C_FR, X, X_T9)
+            for k in range(9):
+                X[X_R + k] = X[X_T9 + k]
             break
+        for k in range(9):
+            X[X_R + k] = wi[W_RT + k]  # = R fixed_R[i], computed by _joint_transforms
         # axis and anchor in the world frame
         for r in range(3):
             a_acc = 0.0
