@@ -6,6 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
+from bodies import random_phi
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
@@ -34,14 +35,6 @@ FAST = settings(max_examples=40, deadline=None)
 PHI0 = phi_from_mass_com_inertia(
     2.0, np.array([0.1, -0.05, 0.2]), np.array([[0.05, 0.002, 0.0], [0.002, 0.04, 0.001], [0.0, 0.001, 0.03]])
 )
-
-
-def random_phi(rng: np.random.Generator) -> np.ndarray:
-    m = float(rng.uniform(0.1, 10.0))
-    a = m * rng.uniform(0.001, 0.5, 3)
-    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    Ic = Q @ np.diag([a[1] + a[2], a[0] + a[2], a[0] + a[1]]) @ Q.T
-    return phi_from_mass_com_inertia(m, rng.uniform(-1.0, 1.0, 3), Ic)
 
 
 def s_from_S(S: np.ndarray) -> np.ndarray:

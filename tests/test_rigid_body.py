@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from bodies import random_body, random_phi, random_rotation
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -31,24 +32,6 @@ seeds = st.integers(min_value=0, max_value=2**32 - 1)
 FAST = settings(max_examples=60, deadline=None)
 
 
-def random_rotation(rng: np.random.Generator) -> np.ndarray:
-    Q, R = np.linalg.qr(rng.normal(size=(3, 3)))
-    Q = Q @ np.diag(np.sign(np.diag(R)))
-    if np.linalg.det(Q) < 0:
-        Q[:, 0] = -Q[:, 0]
-    return Q
-
-
-def random_body(rng: np.random.Generator) -> tuple[float, np.ndarray, np.ndarray]:
-    """m, CoM and I_c of a random physical body (principal moments from positive second moments)."""
-    m = float(rng.uniform(0.1, 10.0))
-    com = rng.uniform(-1.0, 1.0, 3)
-    a = m * rng.uniform(0.001, 0.5, 3)  # ∫ x², ∫ y², ∫ z² about the CoM, principal axes
-    R = random_rotation(rng)
-    Ic = R @ np.diag([a[1] + a[2], a[0] + a[2], a[0] + a[1]]) @ R.T
-    return m, com, Ic
-
-
 def phi_of_points(m: np.ndarray, x: np.ndarray) -> np.ndarray:
     """φ of point masses m_k at x_k from the definitions: h = Σ m x, Ī = Σ m (xᵀx 1 − x xᵀ)."""
     I_bar = np.einsum(
@@ -56,10 +39,6 @@ def phi_of_points(m: np.ndarray, x: np.ndarray) -> np.ndarray:
     )
     h = m @ x
     return np.array([m.sum(), *h, I_bar[0, 0], I_bar[1, 1], I_bar[2, 2], I_bar[0, 1], I_bar[1, 2], I_bar[0, 2]])
-
-
-def random_phi(rng: np.random.Generator) -> np.ndarray:
-    return phi_from_mass_com_inertia(*random_body(rng))
 
 
 # --------------------------------------------------------------------------------------------------------
