@@ -20,6 +20,8 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
 
 def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, float] | None = None) -> None:
     """Evaluation return and position RMSE of the periodic evaluations, per run; ``reference``: VDC-NAL alone on
@@ -28,7 +30,6 @@ def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, floa
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     fig, (ax_r, ax_p) = plt.subplots(1, 2, figsize=(11, 4))
     for label, run in runs.items():
@@ -127,8 +128,6 @@ def main(argv: list[str] | None = None) -> int:
     for label, run in runs.items():
         f = run / "eval" / "pos_rmse.npz"
         if f.exists():
-            import numpy as np
-
             d = np.load(f)
             summary["periodic_eval_pos_rmse_mm"][label] = {
                 "timesteps": d["timesteps"].tolist(), "pos_rmse_mm": d["pos_rmse_mm"].tolist()
