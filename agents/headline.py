@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.algorithms import ALGOS
+
 
 def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, float] | None = None) -> None:
     """Evaluation return and position RMSE of the periodic evaluations, per run; ``reference``: VDC-NAL alone on
@@ -64,7 +66,7 @@ def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, floa
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--algo", default="sac", choices=("sac", "td3", "ppo"))
+    p.add_argument("--algo", default="sac", choices=tuple(ALGOS))
     p.add_argument("--timesteps", type=int, default=40000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--episodes", type=int, default=6)
@@ -103,12 +105,13 @@ def main(argv: list[str] | None = None) -> int:
         train_s = float(json.loads(previous.read_text())["train_wall_s"])
     t_eval = time.time()
 
-    from agents.evaluation import evaluate_agent
-    from exo_gym.evaluation import evaluate_controllers, print_table, write_json
+    from agents.loading import load_agent
+    from exo_gym.experiments.evaluation import evaluate_controllers, evaluate_policy
+    from exo_gym.experiments.reporting import print_table, write_json
 
     results = evaluate_controllers(["vdc-nal"], episodes=args.episodes, seed=args.eval_seed, human=args.human)
     for label, run in runs.items():
-        results[label] = evaluate_agent(run, episodes=args.episodes, seed=args.eval_seed, human=args.human)
+        results[label] = evaluate_policy(load_agent(run), episodes=args.episodes, seed=args.eval_seed, human=args.human)
     base = results["vdc-nal"]["pos_rmse_mm_mean"]
     res = results[f"residual-{args.algo}"]["pos_rmse_mm_mean"]
     summary = {

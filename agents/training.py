@@ -9,7 +9,7 @@ directory without losing steps (``reset_num_timesteps=False``) or replay data.
 Seeds: the training envs start from ``TRAIN_SEED_OFFSET + 100·seed + i`` (env i; later episodes continue
 each env's ``np_random`` stream), a resumed run from ``RESUME_SEED_OFFSET + 100·seed + steps + i`` (so it
 does not replay the episodes it has seen); every periodic evaluation runs the same episodes, from
-``EVAL_CALLBACK_SEED_OFFSET + seed``; the final comparison (``agents.evaluation``) uses the baseline
+``EVAL_CALLBACK_SEED_OFFSET + seed``; the final comparison (``exo_gym.experiments.evaluation``) uses the baseline
 evaluation's seeds 0, 1, … — none of which any training or evaluation-callback episode starts from. (SB3
 seeds the VecEnv with the model's own ``seed`` when it builds or loads a model; ``train`` re-seeds it
 afterwards, which is what makes the training episodes disjoint from the held-out ones.)
@@ -30,8 +30,8 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 import exo_gym  # noqa: F401  (registers the envs)
+from agents.algorithms import ALGOS
 
-ALGOS = ("sac", "td3", "ppo")
 BASES = ("vdc-nal", "none")
 TRAIN_SEED_OFFSET = 1000
 EVAL_CALLBACK_SEED_OFFSET = 10_000
@@ -59,7 +59,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
-            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+            raise ValueError(f"algo must be one of {tuple(ALGOS)}, got {self.algo!r}")
         if self.base not in BASES:
             raise ValueError(f"base must be one of {BASES}, got {self.base!r}")
         if self.timesteps is not None and self.timesteps < 1:
@@ -235,7 +235,6 @@ class RolloutCheckpointCallback(BaseCallback):
 def train(cfg: TrainConfig) -> dict[str, Any]:
     """Train (or resume) one agent; returns a summary with the paths written."""
     import torch
-    from stable_baselines3 import PPO, SAC, TD3
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -249,7 +248,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     hp.pop("n_envs", None)
     normalize = bool(hp.pop("normalize", False))
     policy = hp.pop("policy", "MlpPolicy")
-    algo_cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[cfg.algo]
+    algo_cls = ALGOS[cfg.algo]
 
     (out / "monitor").mkdir(exist_ok=True)
     env = make_vec_env(cfg.env_id, n_envs, TRAIN_SEED_OFFSET + 100 * cfg.seed, cfg.env_kwargs, str(out / "monitor"))

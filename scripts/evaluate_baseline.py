@@ -6,12 +6,12 @@
 Prints a table (position/orientation RMSE mean ± std, per-axis RMSE, torques, human force, min λ(L̂),
 tuning parameters), writes OUT/results.json and the PNG plots (cf. the paper's Figs. 4–5). ``--agent`` adds
 saved SB3 agents (scripts/train_residual.py runs) as rows, on the same held-out seeds and human. Same as the
-``exo-gym-evaluate`` console script; the logic lives in ``exo_gym.evaluation`` and ``agents.evaluation``.
+``exo-gym-evaluate`` console script; the logic lives in ``exo_gym.experiments.evaluation``.
 """
 
 import sys
 
-from agents.evaluation import main
+from agents.commands import evaluate_baseline
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    evaluate_baseline(sys.argv[1:])

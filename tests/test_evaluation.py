@@ -1,4 +1,4 @@
-"""exo_gym.evaluation / scripts/evaluate_baseline.py: a fast run, its JSON and plots; VDC-NAL vs fixed parameters."""
+"""The baseline evaluation (exo_gym.experiments, scripts/evaluate_baseline.py): JSON, plots; VDC-NAL vs fixed."""
 
 import json
 import math
@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from exo_gym.control import CONTROLLER_NAMES
-from exo_gym.evaluation import evaluate_controllers, main, make_env, run_episode
+from exo_gym.experiments.evaluation import evaluate_controllers, main
+from exo_gym.experiments.rollout import make_env, run_episode
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 REQUIRED = (

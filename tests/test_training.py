@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.evaluation import evaluate_agent, load_agent
+from agents.loading import load_agent
 from agents.training import TRAIN_SEED_OFFSET, TrainConfig, latest_checkpoint, load_hyperparams, train
+from exo_gym.experiments.evaluation import evaluate_policy
 
 ENV_KWARGS = {"episode_duration": 0.5}  # 50 agent steps per episode
 
@@ -50,7 +51,7 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
     assert first["training_reset_seeds"] and min(first["training_reset_seeds"]) >= TRAIN_SEED_OFFSET
     steps, ckpt = latest_checkpoint(out)
     assert ckpt.exists() and (out / "model.zip").exists() and (out / "vecnormalize.pkl").exists()
-    model, obs_rms, config = load_agent(out)
+    model = load_agent(out).model
     if algo != "ppo":
         model.load_replay_buffer(str(out / "checkpoints" / f"rl_model_replay_buffer_{steps}_steps.pkl"))
         assert model.replay_buffer.size() == steps  # every counted step is in the saved buffer
@@ -59,7 +60,7 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
     assert min(second["training_reset_seeds"]) >= TRAIN_SEED_OFFSET
     assert not set(second["training_reset_seeds"]) & set(first["training_reset_seeds"])  # no replay on resume
     assert second["num_timesteps"] >= 256
-    model2, _, _ = load_agent(out)
+    model2 = load_agent(out).model
     assert model2.num_timesteps == second["num_timesteps"]
     if algo != "ppo":
         s2, _ = latest_checkpoint(out)
@@ -69,7 +70,7 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
     assert len(evals["timesteps"]) >= 1
     pos = np.load(out / "eval" / "pos_rmse.npz")
     assert len(pos["timesteps"]) >= 1 and np.all(np.isfinite(pos["pos_rmse_mm"])) and np.all(pos["pos_rmse_mm"] > 0)
-    result = evaluate_agent(out, episodes=1, episode_duration=0.3)
+    result = evaluate_policy(load_agent(out), episodes=1, episode_duration=0.3)
     assert np.isfinite(result["pos_rmse_mm_mean"]) and result["episodes"] == 1
     assert json.loads((out / "config.json").read_text())["env_id"] == "ExoArmResidual-v0"
 

@@ -30,7 +30,9 @@ import numpy as np
 from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
 from controllers.vdc import VDCController
-from exo_gym.evaluation import _json_default, evaluate_controllers, plot_results, print_table, write_json
+from exo_gym.experiments.evaluation import evaluate_controllers
+from exo_gym.experiments.plots import plot_results
+from exo_gym.experiments.reporting import json_default, print_table, write_json
 from exo_gym.model import RRR_XML, load_model
 
 PAPER_EXO = {"pos_rmse_mm_mean": 11.3, "pos_rmse_mm_std": 1.0, "ori_rmse_deg_mean": 1.06, "ori_rmse_deg_std": 0.25}
@@ -339,6 +341,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     write_json(os.path.join(args.out, "results.json"), results)
     print(f"wrote {os.path.join(args.out, 'results.json')}")
     if args.json:
-        print(json.dumps(results, indent=2, default=_json_default))
+        print(json.dumps(results, indent=2, default=json_default))
     return results
 

@@ -1,0 +1,72 @@
+"""Load a trained agent: ``load_agent(run_dir)`` gives an SB3-style policy bound to the env it was trained on.
+
+An agent trained by ``agents.training`` lives in a directory with ``model.zip``, ``config.json`` and (if
+observations were normalised) ``vecnormalize.pkl``. ``LoadedAgent.predict`` normalises the observation as in
+training and returns the deterministic action; ``env_id``/``env_kwargs`` rebuild its env. The experiments
+(``exo_gym.experiments.evaluation.evaluate_policy``) take such an object, so the evaluation never imports
+``agents``: the script loads, the experiments evaluate.
+"""
+
+from __future__ import annotations
+
+import json
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.algorithms import ALGOS
+
+
+@dataclass
+class LoadedAgent:
+    """A trained SB3 model with its observation normaliser and training configuration."""
+
+    model: Any
+    normalizer: Any
+    config: dict[str, Any]
+    run_dir: Path
+    env_id: str = ""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.env_id = self.config["env_id"]
+        self.env_kwargs = dict(self.config["config"].get("env_kwargs") or {})
+
+    @property
+    def info(self) -> dict[str, Any]:
+        """What the evaluation records about the agent beside its metrics."""
+        c = self.config
+        return {"agent": str(self.run_dir), "algo": c["config"]["algo"], "base": c["config"]["base"],
+                "num_timesteps": c["num_timesteps"]}  # fmt: skip
+
+    def predict(
+        self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Any]:
+        """SB3's policy protocol on raw env observations (normalised here as in training)."""
+        o = np.asarray(observation, dtype=np.float64)
+        if self.normalizer is not None:
+            o = self.normalizer.normalize_obs(o)
+        return self.model.predict(o.astype(np.float32), state, episode_start, deterministic)
+
+
+def load_agent(run_dir: str | Path) -> LoadedAgent:
+    """The agent of a training run directory (or of a model .zip next to its config.json)."""
+    path = Path(run_dir)
+    run = path.parent if path.suffix == ".zip" else path
+    model_path = path if path.suffix == ".zip" else run / "model.zip"
+    cfg_path = run / "config.json"
+    if not model_path.exists() or not cfg_path.exists():
+        raise ValueError(f"{run} is not a training run: it needs model.zip and config.json (agents.training)")
+    config = json.loads(cfg_path.read_text())
+    algo = config["config"]["algo"]
+    model = ALGOS[algo].load(str(model_path), device="cpu")
+    normalizer = None
+    vn = run / "vecnormalize.pkl"
+    if config.get("normalize") and vn.exists():
+        with vn.open("rb") as f:
+            normalizer = pickle.load(f)  # a VecNormalize without its venv: normalize_obs() works on its own
+        normalizer.training = False
+    return LoadedAgent(model, normalizer, config, run)

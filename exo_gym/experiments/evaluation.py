@@ -1,0 +1,205 @@
+"""Baseline evaluation: classical controllers (and any policy with ``predict``) tracking poses on ExoArm-v0
+under the simulated wearer, summarised in a table, ``results.json`` and plots like the paper's Figs. 4–5.
+
+The classical controllers run exactly as the residual env with a zero residual: the controller is the env's
+low-level layer at 1 kHz (``ControllerAdapter``), ``residual_scale=0.1``, ``frame_skip=10`` and the action
+is zero, so an RL agent evaluated with ``evaluate_policy`` on the same seeds is comparable row by row.
+
+    results = evaluate_controllers(["vdc-nal", "pd-gravity"], episodes=6, seed=0)
+    print_table(results)
+
+A trained agent comes in as a policy object (``agents.load_agent`` builds one): this module imports nothing of
+``agents``. ``scripts/evaluate_baseline.py`` (console script ``exo-gym-evaluate``) is the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from collections.abc import Mapping, Sequence
+from typing import Any, Protocol
+
+import numpy as np
+
+from exo_gym.control import CONTROLLER_NAMES, min_eig_L
+from exo_gym.experiments.metrics import EpisodeLog, summarize
+from exo_gym.experiments.plots import plot_results
+from exo_gym.experiments.reporting import json_default, print_table, write_json
+from exo_gym.experiments.rollout import make_env, run_episode
+
+
+def evaluate_controllers(
+    names: Sequence[str] = CONTROLLER_NAMES,
+    episodes: int = 6,
+    seed: int = 0,
+    human: str = "intent",
+    *,
+    episode_duration: float = 10.0,
+    human_options: dict[str, Any] | None = None,
+    backend: str | None = None,
+    progress: bool = True,
+    logs_out: dict[str, list[EpisodeLog]] | None = None,
+    controller_kwargs: dict[str, Any] | None = None,
+) -> dict[str, dict[str, Any]]:
+    """Evaluate each controller on the held-out seeds seed, seed+1, …, seed+episodes−1 (the same for all).
+
+    Returns {name: summary} (see ``summarize``); ``logs_out`` (a dict) receives {name: [EpisodeLog, …]}.
+    """
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    for name in names:
+        if name not in CONTROLLER_NAMES:
+            raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLER_NAMES}")
+    from tqdm.auto import tqdm
+
+    results: dict[str, dict[str, Any]] = {}
+    bar = tqdm(total=len(names) * episodes, desc="evaluate", unit="ep", disable=not progress)
+    for name in names:
+        env, ctrl = make_env(
+            name,
+            human=human,
+            episode_duration=episode_duration,
+            human_options=human_options,
+            backend=backend,
+            controller_kwargs=controller_kwargs,
+        )
+        zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+        logs = []
+        for k in range(episodes):
+            bar.set_postfix_str(f"{name} seed {seed + k}")
+            logs.append(run_episode(env, lambda o, z=zero: z, seed + k, min_eig=lambda c=ctrl: min_eig_L(c)))
+            bar.update(1)
+        env.close()
+        results[name] = summarize(logs, ctrl)
+        if logs_out is not None:
+            logs_out[name] = logs
+    bar.close()
+    return results
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description="Evaluate the classical controllers on ExoArm-v0 under the simulated wearer (paper Sec. V)."
+    )
+    p.add_argument("--episodes", type=int, default=6, help="episodes per controller (held-out seeds seed, seed+1, …)")
+    p.add_argument("--seed", type=int, default=0, help="first seed")
+    p.add_argument("--human", choices=("intent", "passive", "none"), default="intent", help="wearer model")
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), choices=CONTROLLER_NAMES)
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument(
+        "--backend", choices=("fast", "reference"), default="fast", help="VDC backend (numba kernel or numpy)"
+    )
+    p.add_argument("--out", default="results/baseline", help="output directory (results.json, PNGs)")
+    p.add_argument("--json", action="store_true", help="also print results.json to stdout")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--agent", nargs="*", default=[], metavar="RUN_DIR",
+        help="also evaluate saved SB3 agents (directories written by scripts/train_residual.py) on the same seeds",
+    )  # fmt: skip
+    return p
+
+
+class Agent(Protocol):
+    """A trained agent as the evaluation sees it (``agents.load_agent`` returns one): an SB3-style policy plus
+    the env it was trained on."""
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+    info: dict[str, Any]
+
+    def predict(
+        self, observation: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[np.ndarray, Any]: ...
+
+
+def evaluate_policy(
+    agent: Agent,
+    episodes: int = 6,
+    seed: int = 0,
+    human: str | None = None,
+    episode_duration: float | None = None,
+    logs_out: list[EpisodeLog] | None = None,
+) -> dict[str, Any]:
+    """Summary metrics of a trained agent over the held-out seeds seed, seed+1, … (same keys as the classical
+    controllers'), on its own env (``agent.env_id``/``env_kwargs``) with ``human``/``episode_duration`` set as
+    for the controllers."""
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401  (registers the envs)
+
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    env_kwargs = dict(agent.env_kwargs)
+    if human is not None:
+        env_kwargs["human"] = human
+    if episode_duration is not None:
+        env_kwargs["episode_duration"] = episode_duration
+    env = gym.make(agent.env_id, **env_kwargs).unwrapped
+    controller = getattr(env, "controller", None)
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        return agent.predict(obs, deterministic=True)[0]
+
+    logs = [
+        run_episode(env, act, seed + k, min_eig=(lambda: min_eig_L(controller)) if controller is not None else None)
+        for k in range(episodes)
+    ]
+    env.close()
+    if logs_out is not None:
+        logs_out.extend(logs)
+    return {**summarize(logs), **agent.info}
+
+
+def main(argv: Sequence[str] | None = None, agents: Mapping[str, Agent] | None = None) -> dict[str, Any]:
+    """The baseline evaluation (``scripts/evaluate_baseline.py``): the classical controllers and, as extra rows,
+    the trained ``agents`` ({label: agent}, loaded by the caller) on the same held-out seeds."""
+    args = build_parser().parse_args(argv)
+    return run(args, agents or {})
+
+
+def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]:
+    """The evaluation for parsed ``build_parser()`` arguments."""
+    t0 = time.perf_counter()
+    logs: dict[str, list[EpisodeLog]] = {}
+    backend = args.backend
+    results = evaluate_controllers(
+        args.controllers,
+        episodes=args.episodes,
+        seed=args.seed,
+        human=args.human,
+        episode_duration=args.duration,
+        backend=backend,
+        progress=not args.no_progress,
+        logs_out=logs,
+    )
+    for label, agent in agents.items():
+        logs[label] = []
+        results[label] = evaluate_policy(
+            agent, episodes=args.episodes, seed=args.seed, human=args.human, episode_duration=args.duration,
+            logs_out=logs[label],
+        )  # fmt: skip
+    wall = time.perf_counter() - t0
+    config = {
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "human": args.human,
+        "duration_s": args.duration,
+        "backend": backend,
+        "wall_time_s": wall,
+        "controllers": list(args.controllers),
+        "agents": list(getattr(args, "agent", [])),
+    }
+    data = {**results, "config": config}
+    print_table(results, title=f"Pose tracking, human={args.human}, {args.episodes} episodes × {args.duration:g} s")
+    print(f"wall time {wall:.1f} s")
+    write_json(os.path.join(args.out, "results.json"), data)
+    if not args.no_plots:
+        for path in plot_results(logs, args.out):
+            print(f"wrote {path}")
+    print(f"wrote {os.path.join(args.out, 'results.json')}")
+    if args.json:
+        print(json.dumps(data, indent=2, default=json_default))
+    return data

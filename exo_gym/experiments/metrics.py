@@ -1,0 +1,97 @@
+"""Per-episode records and the metrics computed from them (position/orientation RMSE, torques, handle force,
+λ_min(L̂), saturation), and their summary over episodes."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+AXES = ("x", "y", "z")
+
+
+@dataclass
+class EpisodeLog:
+    """Per agent step records of one episode (arrays of length T, the number of agent steps taken)."""
+
+    seed: int
+    t: np.ndarray  # (T,) s, simulated time after the step
+    step_time: np.ndarray  # (T,) s, wall time of act(obs) + env.step
+    pos_error: np.ndarray  # (T,) m, ‖e_p‖
+    ori_error: np.ndarray  # (T,) rad, rotation angle between desired and actual orientation
+    pos_error_xyz: np.ndarray  # (T, 3) m, signed e_p = p_d − p (world)
+    desired_pos: np.ndarray  # (T, 3) m
+    actual_pos: np.ndarray  # (T, 3) m
+    torque: np.ndarray  # (T, 7) N·m, total joint torque of the last substep
+    human_wrench: np.ndarray  # (T, 6) [f; n], N and N·m (world)
+    min_eig_L: np.ndarray  # (T,) λ_min over the links of L̂ (NaN when the controller has none)
+    torque_limits: np.ndarray | None = None  # (7,) N·m, for the saturation metric
+    unstable: bool = False
+    failure: str = ""  # the exception that ended the episode, if a controller raised one
+    info: dict[str, Any] = field(default_factory=dict)  # the reset info (human and task draws)
+
+    def metrics(self) -> dict[str, float]:
+        """Scalar metrics of this episode."""
+        f = np.linalg.norm(self.human_wrench[:, :3], axis=1) if len(self.t) else np.zeros(1)
+        tau = self.torque if len(self.t) else np.zeros((1, 7))
+        eig = self.min_eig_L[np.isfinite(self.min_eig_L)]
+        out = {
+            "pos_rmse_mm": 1e3 * rms(self.pos_error),
+            "ori_rmse_deg": math.degrees(rms(self.ori_error)),
+            "peak_torque": float(np.max(np.abs(tau))),
+            "rms_torque": float(np.sqrt(np.mean(np.sum(tau**2, axis=1)))),
+            "rms_human_force": rms(f),
+            "peak_human_force": float(np.max(f)),
+            "min_eig_L": float(np.min(eig)) if eig.size else float("nan"),
+            "step_time_ms": 1e3 * float(np.mean(self.step_time)) if len(self.t) else float("nan"),
+            "unstable": bool(self.unstable),
+            "saturation": float("nan"),
+        }
+        if self.torque_limits is not None and len(self.t):
+            sat = np.abs(tau) >= 0.999 * self.torque_limits
+            out["saturation"] = float(np.mean(np.any(sat, axis=1)))  # fraction of steps with a joint at its limit
+            for j in range(tau.shape[1]):
+                out[f"saturation_j{j + 1}"] = float(np.mean(sat[:, j]))
+        for k, a in enumerate(AXES):
+            out[f"pos_rmse_{a}_mm"] = 1e3 * rms(self.pos_error_xyz[:, k])
+        return out
+
+
+def rms(x: np.ndarray) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def summarize(logs: Sequence[EpisodeLog], controller: Any = None) -> dict[str, Any]:
+    """Mean/std over episodes of the per-episode metrics, plus the controller's tuning-parameter count."""
+    per = [lg.metrics() for lg in logs]
+    out: dict[str, Any] = {}
+    for key in ("pos_rmse_mm", "ori_rmse_deg"):
+        v = np.array([m[key] for m in per])
+        out[f"{key}_mean"] = float(np.mean(v))
+        out[f"{key}_std"] = float(np.std(v))
+    for a in AXES:
+        out[f"pos_rmse_{a}_mm"] = float(np.mean([m[f"pos_rmse_{a}_mm"] for m in per]))
+    out["peak_torque"] = float(np.max([m["peak_torque"] for m in per]))
+    out["rms_torque"] = float(np.sqrt(np.mean([m["rms_torque"] ** 2 for m in per])))
+    out["rms_human_force"] = float(np.sqrt(np.mean([m["rms_human_force"] ** 2 for m in per])))
+    out["peak_human_force"] = float(np.max([m["peak_human_force"] for m in per]))
+    eig = np.array([m["min_eig_L"] for m in per])
+    out["min_eig_L"] = float(np.min(eig)) if np.any(np.isfinite(eig)) else None
+    out["step_time_ms"] = float(np.mean([m["step_time_ms"] for m in per]))
+    out["saturation"] = float(np.mean([m["saturation"] for m in per]))
+    out["unstable"] = int(sum(m["unstable"] for m in per))
+    out["failures"] = [lg.failure for lg in logs if lg.failure]
+    out["episodes"] = len(per)
+    out["seeds"] = [lg.seed for lg in logs]
+    if controller is not None:
+        out["n_gains"] = int(controller.n_gains)
+        out["n_bounds"] = int(controller.n_bounds)
+        out["n_tuning_params"] = int(controller.n_gains + controller.n_bounds)
+    out["per_episode"] = per
+    return out
+
+

@@ -1,0 +1,112 @@
+"""Running episodes: the env of a classical controller (ExoArmResidual-v0 with a zero residual) and the
+episode runner that records an ``EpisodeLog`` for any act(obs) -> action."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from exo_gym.experiments.metrics import EpisodeLog
+from exo_gym.observation import OBS_LAYOUT
+
+
+def run_episode(
+    env: Any,
+    act: Callable[[np.ndarray], np.ndarray],
+    seed: int,
+    *,
+    min_eig: Callable[[], float] | None = None,
+    max_steps: int | None = None,
+) -> EpisodeLog:
+    """Run one episode of ``env`` (Gymnasium API) from ``reset(seed=seed)`` with ``action = act(obs)``.
+
+    ``min_eig()`` (optional) reports λ_min of the controller's L̂ after each step. Stops at termination,
+    truncation or ``max_steps``.
+    """
+    obs, reset_info = env.reset(seed=int(seed))
+    L = OBS_LAYOUT
+    rec: dict[str, list] = {k: [] for k in ("t", "dt", "pe", "oe", "exyz", "pd", "p", "tau", "w", "eig")}
+    unstable = False
+    failure = ""
+    n = 0
+    while max_steps is None or n < max_steps:
+        t0 = time.perf_counter()
+        try:
+            action = act(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+        except (FloatingPointError, np.linalg.LinAlgError) as e:  # a controller blew up (e.g. NAL overflow)
+            unstable = True
+            failure = f"{type(e).__name__}: {e}"
+            break
+        rec["dt"].append(time.perf_counter() - t0)
+        e_p = np.asarray(obs[L.pos_error], dtype=float)
+        p_d = np.asarray(obs[L.target_pos], dtype=float)
+        rec["t"].append(float(info.get("time", np.nan)))
+        rec["pe"].append(float(info["pos_error"]))
+        rec["oe"].append(float(info["ori_error"]))
+        rec["exyz"].append(e_p)
+        rec["pd"].append(p_d)
+        rec["p"].append(p_d - e_p)
+        rec["tau"].append(np.asarray(info["torque"], dtype=float))
+        rec["w"].append(np.asarray(info["human_wrench"], dtype=float))
+        rec["eig"].append(float(min_eig()) if min_eig is not None else float("nan"))
+        n += 1
+        if info.get("unstable", False) or terminated:
+            unstable = bool(info.get("unstable", terminated))
+            failure = str(info.get("failure", "") or "")
+            break
+        if truncated:
+            break
+
+    def arr(k: str, shape: tuple[int, ...]) -> np.ndarray:
+        return np.asarray(rec[k], dtype=float).reshape((-1, *shape))
+
+    return EpisodeLog(
+        seed=int(seed),
+        t=arr("t", ()),
+        step_time=arr("dt", ()),
+        pos_error=arr("pe", ()),
+        ori_error=arr("oe", ()),
+        pos_error_xyz=arr("exyz", (3,)),
+        desired_pos=arr("pd", (3,)),
+        actual_pos=arr("p", (3,)),
+        torque=arr("tau", (7,)),
+        human_wrench=arr("w", (6,)),
+        min_eig_L=arr("eig", ()),
+        torque_limits=getattr(getattr(env, "unwrapped", env), "torque_limits", None),
+        unstable=unstable,
+        failure=failure,
+        info=dict(reset_info),
+    )
+
+
+def make_env(
+    name: str,
+    *,
+    human: str = "intent",
+    episode_duration: float = 10.0,
+    human_options: dict[str, Any] | None = None,
+    backend: str | None = None,
+    controller_kwargs: dict[str, Any] | None = None,
+    **env_kwargs: Any,
+) -> tuple[Any, Any]:
+    """(env, controller): ExoArmResidual-v0 with controller ``name`` as the 1 kHz low-level layer
+    (``residual_scale=0.1``, ``frame_skip=10``); driven with a zero action it is the classical controller alone,
+    which makes its rows comparable with residual agents evaluated on the same env."""
+    from exo_gym.envs.exo_arm_residual_v0 import ExoArmResidualEnv
+
+    env = ExoArmResidualEnv(
+        controller=name,
+        controller_backend=backend or "fast",
+        controller_kwargs=controller_kwargs,
+        human=human,
+        human_options=human_options,
+        episode_duration=episode_duration,
+        **env_kwargs,
+    )
+    return env, env.controller
+
+
