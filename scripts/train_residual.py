@@ -4,9 +4,12 @@ Examples:
     python scripts/train_residual.py --algo sac --timesteps 60000 --out runs/sac_residual
     python scripts/train_residual.py --algo sac --base none --timesteps 60000 --out runs/sac_scratch
     python scripts/train_residual.py --out runs/sac_residual --timesteps 80000 --resume   # continue
+    python scripts/train_residual.py --out runs/        # a new numbered run: runs/sac_001, runs/sac_002, ...
 
-Writes OUT/model.zip, OUT/vecnormalize.pkl, OUT/config.json, OUT/checkpoints/, OUT/eval/evaluations.npz,
-OUT/monitor/*.monitor.csv and TensorBoard logs in OUT/tb when tensorboard is installed.
+Writes OUT/model.zip, OUT/vecnormalize.pkl, OUT/config.json (with the disk use), OUT/checkpoints/step_N/
+(crash-safe; the replay buffer only in the newest), OUT/eval/evaluations.npz, OUT/eval/pos_rmse.npz,
+OUT/monitor/*.monitor.csv and TensorBoard logs in OUT/tb. Ctrl-C (SIGINT) or SIGTERM saves a checkpoint and
+stops; --resume continues from the newest complete checkpoint. Exit status 2: bad arguments or configuration.
 """
 
 from __future__ import annotations
@@ -16,32 +19,60 @@ import json
 import sys
 
 
-def main(argv: list[str] | None = None) -> int:
-    from agents.training import ALGOS, BASES, TrainConfig, train
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    pass
 
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--algo", choices=ALGOS, default="sac")
+
+def build_parser() -> argparse.ArgumentParser:
+    from agents.algorithms import ALGOS
+    from agents.config import BASES
+
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=_Formatter)
+    p.add_argument("--algo", choices=tuple(ALGOS), default="sac", help="RL algorithm")
     p.add_argument("--base", choices=BASES, default="vdc-nal", help="low-level controller (none: RL from scratch)")
-    p.add_argument("--timesteps", type=int, default=None, help="total env steps (default: the YAML's n_timesteps)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--n-envs", type=int, default=None)
-    p.add_argument("--out", default="runs/residual")
-    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
-    p.add_argument("--hyperparams", default=None, help="YAML file (default: agents/hyperparams/<env>.yml)")
-    p.add_argument("--eval-freq", type=int, default=5000)
-    p.add_argument("--eval-episodes", type=int, default=3)
-    p.add_argument("--checkpoint-freq", type=int, default=10000)
-    p.add_argument("--human", default=None, help="human mode of the env (intent, passive, none)")
-    p.add_argument("--residual-scale", type=float, default=None)
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--timesteps", type=int, default=None, help="total env steps (None: the YAML's n_timesteps)")
+    p.add_argument("--seed", type=int, default=0, help="training seed (model and training episodes)")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel training envs (None: the YAML's n_envs or 1)")
+    p.add_argument("--out", default="runs/residual",
+                   help="run directory; ending in '/': a new numbered run inside it (OUT/<algo>_NNN)")  # fmt: skip
+    p.add_argument("--resume", action="store_true", help="continue from the newest complete checkpoint in --out")
+    p.add_argument("--allow-partial-resume", action="store_true",
+                   help="resume even if the VecNormalize statistics or the replay buffer are missing")  # fmt: skip
+    p.add_argument("--force", action="store_true", help="start over in an --out that already holds a run")
+    p.add_argument("--keep-checkpoints", type=int, default=2, help="newest checkpoint models kept")
+    p.add_argument("--hyperparams", default=None, help="YAML file (None: agents/hyperparams/<env>.yml)")
+    p.add_argument("--eval-freq", type=int, default=5000, help="env steps between periodic evaluations")
+    p.add_argument("--eval-episodes", type=int, default=3, help="held-out episodes per periodic evaluation")
+    p.add_argument("--checkpoint-freq", type=int, default=10000, help="env steps between checkpoints")
+    p.add_argument("--human", choices=("intent", "passive", "none"), default=None,
+                   help="human mode of the env (None: the env's default)")  # fmt: skip
+    p.add_argument("--episode-duration", type=float, default=None,
+                   help="simulated seconds per episode (None: the env's default; short for smoke runs)")  # fmt: skip
+    p.add_argument("--residual-scale", type=float, default=None,
+                   help="scale of the residual torque (None: the env's default; needs --base vdc-nal)")  # fmt: skip
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     env_kwargs = {}
     if args.human is not None:
         env_kwargs["human"] = args.human
+    if args.episode_duration is not None:
+        if args.episode_duration <= 0:
+            p.error(f"--episode-duration must be > 0 s, got {args.episode_duration}")
+        env_kwargs["episode_duration"] = args.episode_duration
     if args.residual_scale is not None:
         if args.base == "none":
             p.error("--residual-scale needs --base vdc-nal")
+        if args.residual_scale <= 0:
+            p.error(f"--residual-scale must be > 0, got {args.residual_scale}")
         env_kwargs["residual_scale"] = args.residual_scale
+    from agents.config import TrainConfig
+    from agents.training import train
+
     try:
         cfg = TrainConfig(
             algo=args.algo,
@@ -51,6 +82,9 @@ def main(argv: list[str] | None = None) -> int:
             n_envs=args.n_envs,
             out=args.out,
             resume=args.resume,
+            force=args.force,
+            allow_partial_resume=args.allow_partial_resume,
+            keep_checkpoints=args.keep_checkpoints,
             hyperparams=args.hyperparams,
             eval_freq=args.eval_freq,
             eval_episodes=args.eval_episodes,
@@ -62,8 +96,16 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(json.dumps({k: summary[k] for k in ("env_id", "num_timesteps", "resumed_from", "model")}, indent=2))
-    return 0
+    keys = ("env_id", "status", "num_timesteps", "resumed_from", "checkpoint", "model", "disk")
+    print(json.dumps({k: summary[k] for k in keys}, indent=2))
+    disk = summary["disk"]
+    line = f"disk: run directory {disk['run_dir_bytes']:,} bytes"
+    if "filled_replay_buffer_bytes" in disk:
+        line += (f" = {disk['run_dir_over_filled_buffer']:.2f} × a filled replay buffer "
+                 f"({disk['filled_replay_buffer_bytes']:,} bytes); "
+                 f"saved buffer {disk['saved_replay_buffer_bytes']:,} bytes")  # fmt: skip
+    print(line)
+    return 130 if summary["status"] == "interrupted" else 0
 
 
 if __name__ == "__main__":

@@ -1,0 +1,264 @@
+"""Crash-safe, bounded checkpoints of a training run: ``OUT/checkpoints/step_<N>/``.
+
+A checkpoint set is a directory holding ``model.zip``, ``replay_buffer.pkl`` (off-policy algorithms),
+``vecnormalize.pkl`` (normalised observations) and ``manifest.json``, which names every file with its size
+and SHA-256 and the step count. Every file is written to a temporary name, fsynced and renamed into place;
+the manifest is written last, so a set without a manifest (or whose files do not match it) is incomplete and
+``find_resumable`` falls back past it to the newest complete one, saying which file was wrong.
+
+Disk stays bounded: only the newest set keeps its replay buffer (older sets lose it once a newer set is
+complete), only the ``keep`` newest sets are kept, and the buffer is saved without the empty preallocated
+part of SB3's arrays (``trimmed_buffer_bytes``) and re-expanded on load.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import io
+import json
+import os
+import pickle
+import re
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+MANIFEST = "manifest.json"
+FILES = {"model": "model.zip", "replay_buffer": "replay_buffer.pkl", "vecnormalize": "vecnormalize.pkl"}
+_SET = re.compile(r"^step_(\d+)$")
+_TRIMMED_FORMAT = "exo-gym-trimmed-replay-buffer-1"
+
+# test-only hook: "KIND:STEPS:MARKER" pauses the write of file KIND of the first set with >= STEPS steps after
+# half of it is on disk (creating the file MARKER), so a test can SIGKILL the process mid-write
+TEST_PAUSE_ENV = "EXO_GYM_TEST_PAUSE_IN_CHECKPOINT_WRITE"
+
+
+def atomic_write(path: Path, data: bytes, *, kind: str = "", steps: int = 0) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory, fsync, rename into place."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    pause = _test_pause(kind, steps)
+    with tmp.open("wb") as f:
+        if pause is not None:
+            f.write(data[: len(data) // 2])
+            f.flush()
+            os.fsync(f.fileno())
+            Path(pause).write_text(str(tmp))
+            time.sleep(3600)
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+def _test_pause(kind: str, steps: int) -> str | None:
+    spec = os.environ.get(TEST_PAUSE_ENV)
+    if not spec or not kind:
+        return None
+    want_kind, want_steps, marker = spec.split(":", 2)
+    return marker if kind == want_kind and steps >= int(want_steps) else None
+
+
+def _fsync_dir(path: Path) -> None:
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write(Path(path), text.encode())
+
+
+def _rows(buffer: Any) -> int:
+    """Rows of the buffer's arrays holding data (+1: with ``optimize_memory_usage`` the next observation of the
+    newest transition is in the following row)."""
+    if buffer.full:
+        return int(buffer.buffer_size)
+    return min(int(buffer.pos) + 1, int(buffer.buffer_size))
+
+
+def _per_row_attributes(buffer: Any) -> list[str]:
+    names = []
+    for name, value in vars(buffer).items():
+        if isinstance(value, np.ndarray) and value.ndim >= 1 and value.shape[0] == buffer.buffer_size:
+            names.append(name)
+        elif isinstance(value, dict) and value and all(
+            isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == buffer.buffer_size for v in value.values()
+        ):
+            names.append(name)
+    return names
+
+
+def trimmed_buffer_bytes(buffer: Any) -> bytes:
+    """Pickle of an SB3 replay buffer without the unfilled rows of its preallocated arrays."""
+    rows = _rows(buffer)
+    names = _per_row_attributes(buffer)
+    light = copy.copy(buffer)
+    for name in names:
+        value = getattr(buffer, name)
+        if isinstance(value, dict):
+            setattr(light, name, {k: v[:rows] for k, v in value.items()})
+        else:
+            setattr(light, name, value[:rows])
+    payload = {"format": _TRIMMED_FORMAT, "rows": rows, "per_row": names, "buffer": light}
+    return pickle.dumps(payload, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def expand_buffer(data: bytes) -> io.BytesIO:
+    """The saved buffer as SB3's ``load_replay_buffer`` reads it (full-size arrays), from ``trimmed_buffer_bytes``."""
+    payload = pickle.loads(data)
+    if not isinstance(payload, dict) or payload.get("format") != _TRIMMED_FORMAT:
+        raise ValueError("not a replay buffer written by agents.checkpoints")
+    buffer, size = payload["buffer"], int(payload["buffer"].buffer_size)
+
+    def grow(a: np.ndarray) -> np.ndarray:
+        full = np.zeros((size, *a.shape[1:]), dtype=a.dtype)
+        full[: len(a)] = a
+        return full
+
+    for name in payload["per_row"]:
+        value = getattr(buffer, name)
+        setattr(buffer, name, {k: grow(v) for k, v in value.items()} if isinstance(value, dict) else grow(value))
+    return io.BytesIO(pickle.dumps(buffer, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def full_buffer_nbytes(buffer: Any) -> int:
+    """Bytes of the buffer's arrays when every row is filled (what SB3's own save_replay_buffer writes)."""
+    total = 0
+    for name in _per_row_attributes(buffer):
+        value = getattr(buffer, name)
+        total += sum(v.nbytes for v in value.values()) if isinstance(value, dict) else value.nbytes
+    return int(total)
+
+
+def model_bytes(model: Any) -> bytes:
+    f = io.BytesIO()
+    model.save(f)
+    return f.getvalue()
+
+
+@dataclass
+class CheckpointSet:
+    """One complete checkpoint: its directory, step count and the files present (kind → path)."""
+
+    path: Path
+    steps: int
+    files: dict[str, Path] = field(default_factory=dict)
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def set_dirs(root: Path) -> list[tuple[int, Path]]:
+    """(steps, directory) of every ``step_<N>`` directory under ``root``, newest first."""
+    if not root.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in root.iterdir() if p.is_dir() and (m := _SET.match(p.name))]
+    return sorted(found, reverse=True)
+
+
+def check_set(path: Path) -> tuple[CheckpointSet | None, str]:
+    """The set in ``path`` if it is complete, else None and why (naming the file)."""
+    manifest = path / MANIFEST
+    if not manifest.exists():
+        return None, f"{path}: incomplete (no {MANIFEST}: its write was interrupted)"
+    try:
+        m = json.loads(manifest.read_text())
+        steps, entries = int(m["steps"]), dict(m["files"])
+    except (ValueError, KeyError, TypeError) as exc:
+        return None, f"{manifest}: damaged ({exc})"
+    files = {}
+    for kind, e in entries.items():
+        f = path / e["name"]
+        if not f.exists():
+            return None, f"{f}: missing (listed in {manifest})"
+        size = f.stat().st_size
+        if size != int(e["bytes"]):
+            return None, f"{f}: damaged ({size} of {e['bytes']} bytes)"
+        if _sha256(f) != e["sha256"]:
+            return None, f"{f}: damaged (SHA-256 differs from {manifest})"
+        files[kind] = f
+    return CheckpointSet(path, steps, files), ""
+
+
+def find_resumable(root: Path) -> tuple[CheckpointSet | None, list[str]]:
+    """The newest complete set under ``root`` and a message for every newer set skipped."""
+    skipped = []
+    for _, path in set_dirs(root):
+        found, why = check_set(path)
+        if found is not None:
+            return found, skipped
+        skipped.append(why)
+    return None, skipped
+
+
+def write_checkpoint(root: Path, steps: int, parts: dict[str, bytes], keep: int) -> CheckpointSet:
+    """Write one set (``parts``: kind → bytes, kinds of ``FILES``), then prune older sets (see module doc)."""
+    path = Path(root) / f"step_{steps:010d}"
+    if path.exists():  # a set of the same step left by an interrupted run: replace it
+        shutil.rmtree(path)
+    path.mkdir(parents=True)
+    entries = {}
+    for kind, data in parts.items():
+        name = FILES[kind]
+        atomic_write(path / name, data, kind=kind, steps=steps)
+        entries[kind] = {"name": name, "bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+    manifest = {"steps": int(steps), "files": entries, "written_unix": time.time()}
+    atomic_write_text(path / MANIFEST, json.dumps(manifest, indent=2))
+    prune(Path(root), keep)
+    return CheckpointSet(path, steps, {k: path / e["name"] for k, e in entries.items()})
+
+
+def prune(root: Path, keep: int) -> None:
+    """Keep the ``keep`` newest complete sets, the replay buffer only in the newest; drop incomplete older sets."""
+    sets = set_dirs(root)
+    newest_complete = next((s for s, p in sets if (p / MANIFEST).exists()), None)
+    if newest_complete is None:
+        return
+    kept = 0
+    for steps, path in sets:
+        manifest = path / MANIFEST
+        if steps > newest_complete:
+            continue  # newer than anything complete: leave it (it is not ours to judge yet)
+        if not manifest.exists():
+            shutil.rmtree(path, ignore_errors=True)
+            continue
+        kept += 1
+        if kept > keep:
+            manifest.unlink()  # the set is incomplete from this moment, then removed
+            shutil.rmtree(path, ignore_errors=True)
+            continue
+        if kept > 1 and (path / FILES["replay_buffer"]).exists():
+            m = json.loads(manifest.read_text())
+            m["files"].pop("replay_buffer", None)
+            m["replay_buffer_pruned"] = True
+            atomic_write_text(manifest, json.dumps(m, indent=2))  # first the manifest, then the file
+            (path / FILES["replay_buffer"]).unlink()
+
+
+def dir_bytes(path: Path) -> int:
+    """Bytes of all files under ``path``."""
+    return sum(f.stat().st_size for f in Path(path).rglob("*") if f.is_file())
+
+
+def warn(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)

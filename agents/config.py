@@ -1,0 +1,213 @@
+"""What a training run is asked to do: ``TrainConfig`` and the zoo-style YAML hyperparameters, validated up front.
+
+``load_hyperparams`` reads ``agents/hyperparams/<env>.yml`` (or a user file); a YAML syntax error names the file
+and line. ``validate_hyperparams`` checks the whole section (algorithm names, keys, types, ranges, e.g.
+``buffer_size > 0`` and ``learning_starts < timesteps``) before anything is built and raises one ``ValueError``
+listing every problem.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from agents.algorithms import ALGOS
+
+BASES = ("vdc-nal", "none")
+ENV_IDS = {"vdc-nal": "ExoArmResidual-v0", "none": "ExoArm-v0"}
+TRAIN_SEED_OFFSET = 1000
+EVAL_CALLBACK_SEED_OFFSET = 10_000
+RESUME_SEED_OFFSET = 100_000
+
+# keys of a YAML section that are not SB3 constructor arguments
+SPECIAL_KEYS = ("n_timesteps", "policy", "normalize", "n_envs")
+
+
+@dataclass
+class TrainConfig:
+    """One training run (``scripts/train_residual.py`` builds it from the command line)."""
+
+    algo: str = "sac"
+    base: str = "vdc-nal"  # "vdc-nal": residual on VDC-NAL (ExoArmResidual-v0); "none": RL from scratch
+    timesteps: int | None = None  # None: n_timesteps of the YAML file
+    seed: int = 0
+    n_envs: int | None = None  # None: the YAML's n_envs or 1
+    out: str = "runs/residual"  # ending in "/": a new auto-numbered run OUT/<algo>_NNN
+    resume: bool = False
+    force: bool = False  # train into an existing run directory without --resume (its files are replaced)
+    allow_partial_resume: bool = False  # resume even if the VecNormalize statistics or the replay buffer are missing
+    keep_checkpoints: int = 2  # newest checkpoint models kept (the replay buffer only with the newest)
+    hyperparams: str | None = None  # YAML path; None: the bundled file for the env
+    eval_freq: int = 5000  # env steps between evaluations (total over all envs)
+    eval_episodes: int = 3
+    checkpoint_freq: int = 10000
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    progress_bar: bool = True
+    verbose: int = 0
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {tuple(ALGOS)}, got {self.algo!r}")
+        if self.base not in BASES:
+            raise ValueError(f"base must be one of {BASES}, got {self.base!r}")
+        if self.timesteps is not None and self.timesteps < 1:
+            raise ValueError(f"timesteps must be >= 1, got {self.timesteps}")
+        if self.n_envs is not None and self.n_envs < 1:
+            raise ValueError(f"n_envs must be >= 1, got {self.n_envs}")
+        for name in ("eval_freq", "eval_episodes", "checkpoint_freq", "keep_checkpoints"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not str(self.out).strip():
+            raise ValueError("out must be a directory path, got an empty string")
+
+    @property
+    def env_id(self) -> str:
+        return ENV_IDS[self.base]
+
+
+def read_hyperparams_file(env_id: str, path: str | None = None) -> tuple[dict[str, Any], str]:
+    """The parsed YAML file (bundled one for ``env_id`` if ``path`` is None) and the name to cite it by."""
+    if path is None:
+        where = f"agents/hyperparams/{env_id}.yml"
+        try:
+            text = resources.files("agents").joinpath("hyperparams", f"{env_id}.yml").read_text()
+        except FileNotFoundError:
+            raise ValueError(f"no bundled hyperparameters for {env_id} ({where}); pass a YAML file") from None
+    else:
+        where = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise ValueError(f"hyperparameter file {where}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ValueError(f"hyperparameter file {where}:{at}: YAML syntax error: {problem}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ValueError(
+            f"hyperparameter file {where}: the top level must be a mapping of algorithm names "
+            f"{tuple(ALGOS)} to hyperparameters, got {type(data).__name__} {data!r}"
+        )
+    return data, where
+
+
+def load_hyperparams(env_id: str, algo: str, path: str | None = None) -> dict[str, Any]:
+    """The ``algo`` section of the zoo-style YAML file for ``env_id`` (a copy; structure checked, values not)."""
+    data, where = read_hyperparams_file(env_id, path)
+    if algo not in data:
+        raise ValueError(f"{where} has no section {algo!r}; it has {sorted(map(str, data))}")
+    section = data[algo]
+    if not isinstance(section, dict):
+        raise ValueError(
+            f"{where}: section {algo!r} must be a mapping of hyperparameter names to values, "
+            f"got {type(section).__name__} {section!r}"
+        )
+    return dict(section)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+# key -> (check, what is allowed); checks of the values SB3 takes as plain numbers
+_RANGES: dict[str, tuple[Any, str]] = {
+    "n_timesteps": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "n_envs": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "normalize": (lambda v: isinstance(v, bool), "true or false"),
+    "policy": (lambda v: isinstance(v, str) and v in ("MlpPolicy",), "'MlpPolicy'"),
+    "buffer_size": (lambda v: _is_int(v) and v > 0, "an integer > 0"),
+    "batch_size": (lambda v: _is_int(v) and v > 0, "an integer > 0"),
+    "learning_starts": (lambda v: _is_int(v) and v >= 0, "an integer >= 0"),
+    "learning_rate": (lambda v: _is_num(v) and v > 0, "a number > 0"),
+    "gamma": (lambda v: _is_num(v) and 0 < v <= 1, "a number in (0, 1]"),
+    "tau": (lambda v: _is_num(v) and 0 < v <= 1, "a number in (0, 1]"),
+    "gae_lambda": (lambda v: _is_num(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "train_freq": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "gradient_steps": (lambda v: _is_int(v) and (v >= 1 or v == -1), "an integer >= 1 (or -1)"),
+    "n_steps": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "n_epochs": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "clip_range": (lambda v: _is_num(v) and v > 0, "a number > 0"),
+    "max_grad_norm": (lambda v: _is_num(v) and v > 0, "a number > 0"),
+    "vf_coef": (lambda v: _is_num(v) and v >= 0, "a number >= 0"),
+    "policy_delay": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "target_noise_clip": (lambda v: _is_num(v) and v >= 0, "a number >= 0"),
+    "target_policy_noise": (lambda v: _is_num(v) and v >= 0, "a number >= 0"),
+    "use_sde": (lambda v: isinstance(v, bool), "true or false"),
+    "policy_kwargs": (lambda v: isinstance(v, dict), "a mapping"),
+    "ent_coef": (
+        lambda v: (_is_num(v) and v >= 0) or (isinstance(v, str) and (v == "auto" or v.startswith("auto_"))),
+        "a number >= 0, 'auto' or 'auto_<initial value>'",
+    ),
+    "action_noise": (
+        lambda v: isinstance(v, dict) and v.get("type", "normal") in ("normal", "ornstein-uhlenbeck")
+        and _is_num(v.get("sigma", 0.1)) and v.get("sigma", 0.1) > 0 and set(v) <= {"type", "sigma"},
+        "a mapping {type: normal | ornstein-uhlenbeck, sigma: number > 0}",
+    ),
+}  # fmt: skip
+
+
+def constructor_arguments(algo: str) -> set[str]:
+    """The keyword arguments the SB3 class of ``algo`` accepts."""
+    return set(inspect.signature(ALGOS[algo].__init__).parameters) - {"self", "env", "policy", "args", "kwargs"}
+
+
+def validate_hyperparams(
+    hp: dict[str, Any], algo: str, where: str, timesteps: int | None = None, n_envs: int | None = None
+) -> None:
+    """Raise one ValueError listing every problem of the ``algo`` section ``hp`` of the file ``where``.
+
+    ``timesteps``/``n_envs``: the values the run will use when they override the file's.
+    """
+    problems: list[str] = []
+    allowed = constructor_arguments(algo) | set(SPECIAL_KEYS)
+    for key, value in hp.items():
+        if not isinstance(key, str) or key not in allowed:
+            problems.append(f"{key!r}: not a {ALGOS[algo].__name__} hyperparameter (allowed: {sorted(allowed)})")
+            continue
+        if key in ("seed", "device", "tensorboard_log", "verbose", "_init_setup_model"):
+            problems.append(f"{key!r}: set by the training script, not by the YAML file")
+            continue
+        if key in _RANGES:
+            check, what = _RANGES[key]
+            if not check(value):
+                problems.append(f"{key}: must be {what}, got {value!r}")
+    total = timesteps if timesteps is not None else hp.get("n_timesteps", 100_000)
+    starts = hp.get("learning_starts")
+    if _is_int(starts) and _is_int(total) and "learning_starts" in constructor_arguments(algo) and starts >= total:
+        problems.append(
+            f"learning_starts: {starts} must be < the run's timesteps ({total}); "
+            "the run would save an untrained model"
+        )
+    n = n_envs if n_envs is not None else hp.get("n_envs", 1)
+    bs, steps = hp.get("batch_size"), hp.get("n_steps")
+    if algo == "ppo" and _is_int(bs) and _is_int(steps) and _is_int(n) and bs > steps * n:
+        problems.append(f"batch_size: {bs} must be <= n_steps·n_envs ({steps}·{n})")
+    if problems:
+        raise ValueError(f"{where}, section {algo!r}: " + "; ".join(problems))
+
+
+def check_hyperparams_file(env_id: str, algo: str, path: str | None, timesteps: int | None,
+                           n_envs: int | None) -> dict[str, Any]:  # fmt: skip
+    """Load and validate: every top-level key is an algorithm name, and the ``algo`` section is valid."""
+    data, where = read_hyperparams_file(env_id, path)
+    unknown = [k for k in data if k not in ALGOS]
+    if unknown:
+        raise ValueError(f"{where}: unknown algorithm section(s) {unknown}; allowed: {tuple(ALGOS)}")
+    hp = load_hyperparams(env_id, algo, path)
+    validate_hyperparams(hp, algo, where, timesteps, n_envs)
+    return hp
