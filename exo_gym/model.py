@@ -1,8 +1,16 @@
-"""The bundled MJCF models and what the env and the controllers read from them."""
+"""The bundled MJCF models and what the env and the controllers read from them: the ``ArmSpec``.
+
+``ArmSpec.from_model(model)`` checks every requirement ExoArm-v0 puts on a model at once (docs/design.md §4) and
+raises one ``ValueError`` listing all problems, so a user fixing an arm of their own sees everything to change
+in one go. What the controllers' chain reader (``controllers.mujoco_reader.chain_from_mujoco``) needs is a
+subset (``CHAIN`` problems); ``scripts/verify_model.py`` checks VDC exactness whenever that subset holds and
+reports the rest as notes.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -10,6 +18,7 @@ import numpy as np
 
 ASSETS_DIR = Path(__file__).resolve().parent / "assets"
 EXO_ARM_XML = str(ASSETS_DIR / "exo_arm.xml")
+EXO_ARM_5DOF_XML = str(ASSETS_DIR / "exo_arm_5dof.xml")
 RRR_XML = str(ASSETS_DIR / "rrr.xml")
 
 #: Joint (and actuator) names of the exoskeleton, proximal to distal.
@@ -22,13 +31,34 @@ EXO_JOINT_NAMES: tuple[str, ...] = (
     "wrist_flexion",
     "wrist_deviation",
 )
-#: The wearer's arm segments: payload body name -> exo link it is fixed to.
-HUMAN_BODIES: dict[str, str] = {
-    "human_upper_arm": "upper_arm_link",
-    "human_forearm": "forearm_link",
-    "human_hand": "handle_link",
+#: Comfortable sub-range (deg) of each exo joint, inside the limits of docs/design.md §4; start configurations
+#: and waypoints are drawn from it. A joint not named here gets the middle ``COMFORT_FRACTION`` of its range.
+EXO_COMFORT_RANGE_DEG: dict[str, tuple[float, float]] = {
+    "shoulder_flexion": (10.0, 80.0),
+    "shoulder_abduction": (5.0, 50.0),
+    "humeral_rotation": (-40.0, 30.0),
+    "elbow_flexion": (30.0, 110.0),
+    "forearm_pronation": (-50.0, 50.0),
+    "wrist_flexion": (-30.0, 30.0),
+    "wrist_deviation": (-10.0, 15.0),
 }
+COMFORT_FRACTION = 0.6
+
+#: THE list of the wearer's arm segments: segment -> name of its payload body in an MJCF (a jointless body fixed
+#: to an exo link, local z = the segment's long axis, origin at the proximal joint). ``exo_gym.human`` reads it.
+PAYLOAD_SEGMENTS: dict[str, str] = {
+    "upper_arm": "human_upper_arm",
+    "forearm": "human_forearm",
+    "hand": "human_hand",
+}
+#: In the bundled exo_arm.xml: payload body -> exo link it is fixed to.
+HUMAN_BODIES: dict[str, str] = dict(
+    zip(PAYLOAD_SEGMENTS.values(), ("upper_arm_link", "forearm_link", "handle_link"), strict=True)
+)
 HANDLE_SITE = "handle"
+
+#: Kinds of problem: ``CHAIN`` breaks the controllers' chain reader (and so VDC), ``ENV`` only ExoArm-v0.
+CHAIN, ENV = "chain", "env"
 
 
 def resolve_xml(xml_file: str) -> str:
@@ -37,7 +67,8 @@ def resolve_xml(xml_file: str) -> str:
     if not p.is_absolute() and not p.exists() and (ASSETS_DIR / p).exists():
         p = ASSETS_DIR / p
     if not p.exists():
-        raise ValueError(f"xml_file {xml_file!r} does not exist (bundled models: {EXO_ARM_XML}, {RRR_XML})")
+        bundled = ", ".join(sorted(x.name for x in ASSETS_DIR.glob("*.xml")))
+        raise ValueError(f"xml_file {xml_file!r} does not exist (bundled models in {ASSETS_DIR}: {bundled})")
     return str(p.resolve())
 
 
@@ -45,47 +76,250 @@ def load_model(xml_file: str = EXO_ARM_XML) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(resolve_xml(xml_file))
 
 
+def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, i: int, fallback: str) -> str:
+    return mujoco.mj_id2name(model, obj, i) or f"{fallback}{i}"
+
+
+def _attached_link(model: mujoco.MjModel, body: int) -> int:
+    """The nearest ancestor-or-self of ``body`` that has a joint (0 = the world: fixed to the base)."""
+    b = body
+    while b != 0 and model.body_jntnum[b] == 0:
+        b = int(model.body_parentid[b])
+    return b
+
+
+def comfort_range(model: mujoco.MjModel) -> np.ndarray:
+    """(n, 2) rad: ``EXO_COMFORT_RANGE_DEG`` for joints of that name, else the middle ``COMFORT_FRACTION`` of the
+    joint's range; always inside the model's own limits."""
+    lim = np.asarray(model.jnt_range, dtype=float).copy()
+    out = np.empty_like(lim)
+    for j in range(model.njnt):
+        name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+        if name in EXO_COMFORT_RANGE_DEG:
+            out[j] = np.radians(EXO_COMFORT_RANGE_DEG[name])
+        else:
+            mid, half = lim[j].mean(), 0.5 * COMFORT_FRACTION * (lim[j, 1] - lim[j, 0])
+            out[j] = (mid - half, mid + half)
+    return np.stack([np.maximum(out[:, 0], lim[:, 0]), np.minimum(out[:, 1], lim[:, 1])], axis=1)
+
+
+def _chain_problems(model: mujoco.MjModel) -> tuple[list[str], list[int]]:
+    """What ``chain_from_mujoco`` needs: a fixed-base serial chain of hinges, one per body, ref 0, no gravcomp."""
+    problems: list[str] = []
+    if model.njnt == 0:
+        return ["the model has no joints (a serial chain of hinge joints on a fixed base is required)"], []
+    bodies: list[int] = []
+    for j in range(model.njnt):
+        name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+        kind = int(model.jnt_type[j])
+        if kind != int(mujoco.mjtJoint.mjJNT_HINGE):
+            problems.append(
+                f"joint {name!r} is a {mujoco.mjtJoint(kind).name[6:].lower()} joint: only hinge joints are supported"
+            )
+        elif model.qpos0[model.jnt_qposadr[j]] != 0.0:
+            problems.append(
+                f"joint {name!r} has ref = {model.qpos0[model.jnt_qposadr[j]]:g}: the chain reader assumes ref = 0 "
+                "(remove ref, or re-pose the body in the MJCF)"
+            )
+        b = int(model.jnt_bodyid[j])
+        if bodies and b == bodies[-1]:
+            problems.append(f"body {_name(model, mujoco.mjtObj.mjOBJ_BODY, b, 'body')!r} has more than one joint")
+            continue
+        bodies.append(b)
+    for k, b in enumerate(bodies):
+        parent = _attached_link(model, int(model.body_parentid[b]))
+        expected = 0 if k == 0 else bodies[k - 1]
+        if parent != expected:
+            problems.append(
+                f"body {_name(model, mujoco.mjtObj.mjOBJ_BODY, b, 'body')!r} is not the child of the previous joint's "
+                "body: the joints must form a single serial chain in joint order (no branches)"
+            )
+    gravcomp = [_name(model, mujoco.mjtObj.mjOBJ_BODY, b, "body") for b in range(model.nbody) if model.body_gravcomp[b]]
+    if gravcomp:
+        problems.append(f"bodies {gravcomp} have gravcomp != 0 (MuJoCo's gravity compensation; VDC does not model it)")
+    return problems, bodies
+
+
+def _actuator_problems(model: mujoco.MjModel) -> tuple[list[str], np.ndarray]:
+    """One gear-1 torque motor per joint, in joint order, with a symmetric ctrlrange and/or forcerange."""
+    problems: list[str] = []
+    limits = np.full(model.njnt, np.inf)
+    if model.nu != model.njnt:
+        problems.append(f"{model.njnt} joints but {model.nu} actuators: one torque motor per joint is required")
+    for a in range(model.nu):
+        name = _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator")
+        trn, joint, gear = int(model.actuator_trntype[a]), int(model.actuator_trnid[a, 0]), model.actuator_gear[a]
+        if trn != int(mujoco.mjtTrn.mjTRN_JOINT) or joint != a:
+            target = _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint, "joint") if trn == 0 and joint >= 0 else "-"
+            problems.append(
+                f"actuator {name!r} (index {a}) must act on joint {a} through a joint transmission; it has "
+                f"transmission {mujoco.mjtTrn(trn).name[7:].lower()} on {target!r}"
+            )
+        if gear[0] != 1.0 or np.any(gear[1:] != 0.0):
+            problems.append(f"actuator {name!r} has gear {gear[0]:g}: gear 1 is required (ctrl is the torque in N·m)")
+        motor = (
+            int(model.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_NONE)
+            and int(model.actuator_gaintype[a]) == int(mujoco.mjtGain.mjGAIN_FIXED)
+            and model.actuator_gainprm[a, 0] == 1.0
+            and int(model.actuator_biastype[a]) == int(mujoco.mjtBias.mjBIAS_NONE)
+        )
+        if not motor:
+            problems.append(
+                f"actuator {name!r} is not a torque motor (<motor>, or <general> with gain 1, no bias, no dynamics)"
+            )
+        lims = []
+        for flag, rng_, what in (
+            (model.actuator_ctrllimited[a], model.actuator_ctrlrange[a] * gear[0], "ctrlrange"),
+            (model.actuator_forcelimited[a], model.actuator_forcerange[a], "forcerange"),
+        ):
+            if flag:
+                if not np.isclose(-rng_[0], rng_[1]) or rng_[1] <= 0.0:
+                    problems.append(f"actuator {name!r} has {what} {rng_.tolist()}: it must be symmetric (-lim, lim)")
+                lims.append(abs(float(rng_[1])))
+        if not lims:
+            problems.append(f"actuator {name!r} has no ctrlrange (or forcerange): the torque limit is required")
+        elif joint == a and a < model.njnt:
+            limits[a] = min(lims)
+    return problems, limits
+
+
+def payload_bodies_of(
+    model: mujoco.MjModel, payload_bodies: Mapping[str, str] | None = None
+) -> tuple[dict[str, int], list[str]]:
+    """Segment -> body id of the wearer's payload bodies, and the problems found.
+
+    ``payload_bodies`` None: the ``PAYLOAD_SEGMENTS`` bodies present in the model (none present: the payload is
+    off). Given: segment ("upper_arm", "forearm", "hand") -> body name, each of which must exist. Either way
+    every payload body must be jointless and fixed (through jointless bodies) to a link of the chain, since its
+    mass, CoM and inertia are overwritten per episode.
+    """
+    problems: list[str] = []
+    out: dict[str, int] = {}
+    if payload_bodies is None:
+        wanted = dict(PAYLOAD_SEGMENTS)
+        required = False
+    else:
+        if not isinstance(payload_bodies, Mapping):
+            return {}, [f"payload_bodies must be a dict segment -> body name, got {payload_bodies!r}"]
+        unknown = sorted(set(payload_bodies) - set(PAYLOAD_SEGMENTS))
+        if unknown:
+            problems.append(f"payload_bodies has unknown segments {unknown}; allowed: {list(PAYLOAD_SEGMENTS)}")
+        wanted = {s: str(payload_bodies[s]) for s in PAYLOAD_SEGMENTS if s in payload_bodies}
+        required = True
+    for seg, body in wanted.items():
+        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+        if b < 0:
+            if required:
+                problems.append(f"no body named {body!r} (payload_bodies[{seg!r}])")
+            continue
+        if model.body_jntnum[b] > 0:
+            problems.append(
+                f"payload body {body!r} ({seg}) has a joint: it must be a jointless body fixed to an exo link "
+                "(its inertia is overwritten every episode)"
+            )
+        elif _attached_link(model, b) == 0:
+            problems.append(f"payload body {body!r} ({seg}) is fixed to the world, not to a link of the arm")
+        out[seg] = int(b)
+    return out, problems
+
+
 @dataclass(frozen=True)
-class ArmInfo:
-    """Names and limits read from a model: joint names, actuator torque limits (N·m), the handle site id."""
+class ArmSpec:
+    """Everything ExoArm-v0 reads from an arm's MJCF (docs/design.md §4). Build it with ``ArmSpec.from_model``."""
 
     joint_names: tuple[str, ...]
     actuator_names: tuple[str, ...]
-    torque_limits: np.ndarray
+    torque_limits: np.ndarray  # (n,) N·m, symmetric
     qpos_adr: np.ndarray
     dof_adr: np.ndarray
-    joint_range: np.ndarray
+    joint_range: np.ndarray  # (n, 2) rad
+    comfort_range: np.ndarray  # (n, 2) rad, where start configurations and waypoints are drawn
     site_id: int
     site_body_id: int
+    site_name: str = HANDLE_SITE
+    link_body_ids: tuple[int, ...] = ()
+    payload_bodies: dict[str, int] = field(default_factory=dict)  # segment -> body id; empty: no payload
+
+    @property
+    def n(self) -> int:
+        """Number of joints (= actuators = dofs)."""
+        return len(self.joint_names)
+
+    @staticmethod
+    def problems(
+        model: mujoco.MjModel, site: str | None = HANDLE_SITE, payload_bodies: Mapping[str, str] | None = None
+    ) -> list[tuple[str, str]]:
+        """Every problem of ``model`` as (kind, message), kind ``CHAIN`` or ``ENV``; [] if it can be used.
+
+        ``site`` None skips the end-effector-site check (pure VDC verification of a chain)."""
+        chain, bodies = _chain_problems(model)
+        out = [(CHAIN, p) for p in chain]
+        if site is not None:
+            s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+            if s < 0:
+                out.append((ENV, f"no site named {site!r} (the handle, where the person holds the arm)"))
+            elif bodies and not chain and _attached_link(model, int(model.site_bodyid[s])) != bodies[-1]:
+                out.append((CHAIN, f"site {site!r} is not on the last link of the chain (or a jointless child of it)"))
+        actuators, _ = _actuator_problems(model)
+        out += [(ENV, p) for p in actuators]
+        for j in range(model.njnt):
+            if int(model.jnt_type[j]) == int(mujoco.mjtJoint.mjJNT_HINGE) and not model.jnt_limited[j]:
+                name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+                out.append((ENV, f"joint {name!r} has no range: a limited range is required (start poses use it)"))
+        if int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_RK4):
+            out.append((ENV, "the RK4 integrator is not supported (the env steps with mj_step1/mj_step2): use Euler, "
+                             "implicit or implicitfast"))
+        _, payload = payload_bodies_of(model, payload_bodies)
+        out += [(ENV, p) for p in payload]
+        return out
+
+    @classmethod
+    def from_model(
+        cls,
+        model: mujoco.MjModel,
+        site: str = HANDLE_SITE,
+        payload_bodies: Mapping[str, str] | None = None,
+        source: str | None = None,
+    ) -> ArmSpec:
+        """Read and check ``model``; raise one ValueError listing every problem. ``source``: the file, for messages."""
+        problems = cls.problems(model, site, payload_bodies)
+        if problems:
+            name = source or repr(bytes(model.names).split(b"\0")[0].decode())
+            listed = "; ".join(f"({i}) {p}" for i, (_, p) in enumerate(problems, 1))
+            raise ValueError(f"model {name} cannot be used by ExoArm-v0: {listed}")
+        _, bodies = _chain_problems(model)
+        _, limits = _actuator_problems(model)
+        site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+        payload, _ = payload_bodies_of(model, payload_bodies)
+        joint_names = tuple(_name(model, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in range(model.njnt))
+        return cls(
+            joint_names=joint_names,
+            actuator_names=tuple(_name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, "actuator") for a in range(model.nu)),
+            torque_limits=limits.astype(float),
+            qpos_adr=model.jnt_qposadr.copy(),
+            dof_adr=model.jnt_dofadr.copy(),
+            joint_range=model.jnt_range.copy(),
+            comfort_range=comfort_range(model),
+            site_id=int(site_id),
+            site_body_id=int(model.site_bodyid[site_id]),
+            site_name=site,
+            link_body_ids=tuple(bodies),
+            payload_bodies=payload,
+        )
+
+    @classmethod
+    def from_xml(
+        cls, xml_file: str, site: str = HANDLE_SITE, payload_bodies: Mapping[str, str] | None = None
+    ) -> ArmSpec:
+        """Load ``xml_file`` (a bare name is looked up in exo_gym/assets) and read its ``ArmSpec``."""
+        path = resolve_xml(xml_file)
+        return cls.from_model(mujoco.MjModel.from_xml_path(path), site, payload_bodies, source=path)
 
 
-def arm_info(model: mujoco.MjModel, site: str = HANDLE_SITE) -> ArmInfo:
-    """Read the arm's joints, symmetric torque limits (from actuator ctrlrange × gear) and the end-effector site."""
-    joint_names = tuple(model.joint(j).name for j in range(model.njnt))
-    actuator_names = tuple(model.actuator(a).name for a in range(model.nu))
-    # the env writes joint torques straight into ctrl: actuator i must be a gear-1 motor on joint i
-    for a in range(model.nu):
-        trn, joint, gear = int(model.actuator_trntype[a]), int(model.actuator_trnid[a, 0]), model.actuator_gear[a]
-        if trn != int(mujoco.mjtTrn.mjTRN_JOINT) or joint != a or gear[0] != 1.0 or np.any(gear[1:] != 0.0):
-            raise ValueError(
-                f"actuator {a} ({actuator_names[a]!r}) must be a joint motor with gear 1 on joint {a}; got "
-                f"transmission {mujoco.mjtTrn(trn).name} on joint {joint} with gear {gear[0]:g}"
-            )
-        if not model.actuator_ctrllimited[a]:
-            raise ValueError(f"actuator {a} ({actuator_names[a]!r}) needs a ctrlrange (the torque limit)")
-    lo, hi = model.actuator_ctrlrange.T * model.actuator_gear[:, 0]
-    if not np.allclose(-lo, hi):
-        raise ValueError(f"actuator ctrlrange must be symmetric, got {model.actuator_ctrlrange}")
-    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
-    if site_id < 0:
-        raise ValueError(f"model has no site named {site!r}")
-    return ArmInfo(
-        joint_names=joint_names,
-        actuator_names=actuator_names,
-        torque_limits=np.abs(hi).astype(float),
-        qpos_adr=model.jnt_qposadr.copy(),
-        dof_adr=model.jnt_dofadr.copy(),
-        joint_range=model.jnt_range.copy(),
-        site_id=int(site_id),
-        site_body_id=int(model.site_bodyid[site_id]),
-    )
+#: The name the env used before ``ArmSpec`` existed.
+ArmInfo = ArmSpec
+
+
+def arm_info(model: mujoco.MjModel, site: str = HANDLE_SITE) -> ArmSpec:
+    """``ArmSpec.from_model(model, site)`` (kept for the env and older callers)."""
+    return ArmSpec.from_model(model, site)

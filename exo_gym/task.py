@@ -5,7 +5,8 @@ the joint limits (each one a bounded joint-space step from the previous one), ma
 forward kinematics in a scratch ``MjData``, so every target is reachable and the straight-line/geodesic
 moves between them stay in the workspace. Waypoint 0 is the initial handle pose, so the initial pose error
 is zero. ``controllers.trajectory.PoseTrajectory`` joins them with quintic moves and short holds covering
-the whole episode.
+the whole episode. Sized from the model (any number of joints); the comfort range is the ``ArmSpec``'s
+(``exo_gym.model.comfort_range``: the exo's own sub-range for its named joints, else the middle 60 %).
 """
 
 from __future__ import annotations
@@ -17,11 +18,11 @@ import numpy as np
 
 from controllers.rotations import quat_from_mat
 from controllers.trajectory import CartesianTarget, PoseTrajectory, SampledTrajectory
+from exo_gym.model import EXO_COMFORT_RANGE_DEG, EXO_JOINT_NAMES, ArmSpec, comfort_range
 
-#: Comfortable joint sub-range (deg) from which configurations are drawn (inside DESIGN.md's limits).
-COMFORT_RANGE_DEG = np.array(
-    [[10.0, 80.0], [5.0, 50.0], [-40.0, 30.0], [30.0, 110.0], [-50.0, 50.0], [-30.0, 30.0], [-10.0, 15.0]]
-)
+#: Comfortable sub-range (deg) of the bundled 7-DoF arm's joints, in joint order (inside the limits of
+#: docs/design.md §4), from ``exo_gym.model.EXO_COMFORT_RANGE_DEG``.
+COMFORT_RANGE_DEG = np.array([EXO_COMFORT_RANGE_DEG[j] for j in EXO_JOINT_NAMES])
 
 
 @dataclass(frozen=True)
@@ -47,22 +48,27 @@ class TaskConfig:
 class PoseTrackingTask:
     """Draws waypoints at ``reset`` and gives the desired handle motion ``target(t)``."""
 
-    def __init__(self, model: mujoco.MjModel, site_id: int, config: TaskConfig | None = None) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, site_id: int, config: TaskConfig | None = None, spec: ArmSpec | None = None
+    ) -> None:
+        """``spec``: the arm's ``ArmSpec`` (its comfort range); without it the same range is read from ``model``."""
         self.model = model
         self.site_id = site_id
         self.config = config or TaskConfig()
         self._scratch = mujoco.MjData(model)
-        nq = model.nq
-        comfort = np.radians(COMFORT_RANGE_DEG[:nq]) if nq == 7 else model.jnt_range.copy()
-        # Never outside the model's own limits.
-        lim = model.jnt_range
-        self.comfort_range = np.stack(
-            [np.maximum(comfort[:, 0], lim[:, 0]), np.minimum(comfort[:, 1], lim[:, 1])], axis=1
-        )
+        self.n = int(model.nq)
+        self.comfort_range = (spec.comfort_range if spec is not None else comfort_range(model)).copy()
+        if self.comfort_range.shape != (self.n, 2):
+            raise ValueError(f"comfort range must be ({self.n}, 2) for this model, got {self.comfort_range.shape}")
         self.trajectory: PoseTrajectory | None = None
         self.waypoint_qpos: np.ndarray | None = None
 
     # --- forward kinematics in the scratch data -------------------------------------------------
+    @property
+    def episode_duration(self) -> float:
+        """Seconds of desired motion drawn per episode."""
+        return self.config.episode_duration
+
     def handle_pose(self, qpos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         d = self._scratch
         d.qpos[:] = qpos

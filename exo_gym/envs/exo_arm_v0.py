@@ -410,14 +410,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
         qpos = np.clip(self.task.sample_qpos(rng) + rng.uniform(-s, s, size=self.model.nq), lo, hi)
         qvel = rng.uniform(-s, s, size=self.model.nv)
         self.task.reset(rng, qpos)
-        duration = self._episode_duration
-        self.human.reset(
-            rng,
-            desired=self.task.target,
-            plan_own_reach=lambda g: self.task.draw_waypoints(g, qpos, duration)[0],
-            desired_trajectory=self.task.trajectory,
-            n_substeps=self._n_episode_substeps + 2,
-        )
+        self.human.reset(rng, self.task, qpos, n_substeps=self._n_episode_substeps + 2)
         self.data.qfrc_applied[:] = 0.0
         self.set_state(qpos, qvel)  # mj_forward: kinematics current
         obs = self._get_obs()

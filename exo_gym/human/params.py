@@ -1,0 +1,56 @@
+"""One episode's draw of the wearer (all SI units), filled by the payload, the intent, the impedance and the
+disturbance parts of ``exo_gym.human.Human``."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from exo_gym.human.anthropometry import SEGMENTS
+
+
+def check_range(name: str, v: tuple[float, float]) -> None:
+    """A (lo, hi) option with 0 <= lo <= hi (a non-pair raises TypeError, reported as a bad option type)."""
+    if len(v) != 2 or not (0.0 <= v[0] <= v[1]) or not np.all(np.isfinite(v)):
+        raise ValueError(f"human option {name} must be (lo, hi) with 0 <= lo <= hi, got {v}")
+
+
+@dataclass
+class HumanParams:
+    """One episode's draw (all SI units)."""
+
+    mode: str
+    sex: str = "male"
+    body_mass: float = 0.0
+    segment_length: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    segment_mass: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    segment_com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    segment_inertia: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    intent: str = "none"
+    time_shift: float = 0.0  # s; > 0 the person lags the desired motion, < 0 leads it
+    stiffness: float = 0.0
+    damping: float = 0.0
+    wrist_stiffness: float = 0.0
+    wrist_damping: float = 0.0
+    tremor_freq: float = 0.0
+    tremor_amp: float = 0.0
+    tremor_dir: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tremor_phase: float = 0.0
+    noise_rms: float = 0.0
+    noise_torque_rms: float = 0.0
+    noise_freqs: np.ndarray = field(default_factory=lambda: np.zeros((6, 1)))
+    noise_phases: np.ndarray = field(default_factory=lambda: np.zeros((6, 1)))
+    noise_amps: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+    def summary(self) -> dict[str, float | str]:
+        """Scalar summary for the reset ``info``."""
+        d = asdict(self)
+        out: dict[str, float | str] = {k: d[k] for k in ("mode", "sex", "intent")}
+        for k in ("body_mass", "time_shift", "stiffness", "damping", "wrist_stiffness", "wrist_damping",
+                  "tremor_freq", "tremor_amp", "noise_rms", "noise_torque_rms"):
+            out[k] = float(d[k])
+        for i, s in enumerate(SEGMENTS):
+            out[f"{s}_mass"] = float(self.segment_mass[i])
+            out[f"{s}_length"] = float(self.segment_length[i])
+        return out
