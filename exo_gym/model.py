@@ -153,7 +153,7 @@ def _actuator_problems(model: mujoco.MjModel) -> tuple[list[str], np.ndarray]:
             target = _name(model, mujoco.mjtObj.mjOBJ_JOINT, joint, "joint") if trn == 0 and joint >= 0 else "-"
             problems.append(
                 f"actuator {name!r} (index {a}) must act on joint {a} through a joint transmission; it has "
-                f"transmission {mujoco.mjtTrn(trn).name[7:].lower()} on {target!r}"
+                f"transmission {mujoco.mjtTrn(trn).name[6:].lower()} on {target!r}"
             )
         if gear[0] != 1.0 or np.any(gear[1:] != 0.0):
             problems.append(f"actuator {name!r} has gear {gear[0]:g}: gear 1 is required (ctrl is the torque in N·m)")

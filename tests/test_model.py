@@ -1,12 +1,21 @@
-"""The bundled MJCF models against DESIGN.md section 2."""
+"""The bundled MJCF models against docs/design.md §4 (joint table), and scripts/verify_model.py on them."""
 
 import mujoco
 import numpy as np
 import pytest
 
-from exo_gym.model import EXO_ARM_XML, EXO_JOINT_NAMES, HUMAN_BODIES, RRR_XML, arm_info, load_model
+from exo_gym.model import (
+    EXO_ARM_5DOF_XML,
+    EXO_ARM_XML,
+    EXO_JOINT_NAMES,
+    HUMAN_BODIES,
+    RRR_XML,
+    ArmSpec,
+    arm_info,
+    load_model,
+)
 
-# DESIGN.md table: range (deg), torque limit (N·m), armature (kg·m²); axes z, z, z, z, x, z, y
+# docs/design.md §4 table: range (deg), torque limit (N·m), armature (kg·m²); axes z, z, z, z, x, z, y
 DESIGN = [
     ((-40, 150), 40, 0.05),
     ((-10, 140), 40, 0.05),
@@ -92,3 +101,48 @@ def test_rrr_model():
     np.testing.assert_array_equal(m.jnt_pos, np.zeros((3, 3)))
     assert np.all(m.dof_damping == 0) and np.all(m.dof_frictionloss == 0)
     assert np.all((m.body_mass[1:] >= 1.0) & (m.body_mass[1:] <= 3.0))
+
+
+def test_five_dof_model_is_the_seven_dof_without_the_wrist():
+    """Joints 1–5 as in exo_arm.xml (names, axes, ranges, limits, armature, friction); the handle and the hand
+    rigid on the pronation link where the 7-DoF arm's handle is at zero wrist angles; the human payload bodies."""
+    m7, m5 = load_model(EXO_ARM_XML), load_model(EXO_ARM_5DOF_XML)
+    s7, s5 = ArmSpec.from_model(m7), ArmSpec.from_model(m5)
+    assert s5.joint_names == EXO_JOINT_NAMES[:5] == s5.actuator_names
+    np.testing.assert_array_equal(s5.torque_limits, s7.torque_limits[:5])
+    for field in ("jnt_axis", "jnt_range", "jnt_pos"):
+        np.testing.assert_array_equal(getattr(m5, field), getattr(m7, field)[:5])
+    for field in ("dof_armature", "dof_damping", "dof_frictionloss"):
+        np.testing.assert_array_equal(getattr(m5, field), getattr(m7, field)[:5])
+    assert set(s5.payload_bodies) == {"upper_arm", "forearm", "hand"}
+    assert m5.body_jntnum[m5.body("handle_link").id] == 0
+    # same total moving mass, same handle pose whenever the 7-DoF wrist is at zero
+    np.testing.assert_allclose(m5.body_subtreemass[1], m7.body_subtreemass[1], rtol=1e-12)
+    rng = np.random.default_rng(0)
+    d5, d7 = mujoco.MjData(m5), mujoco.MjData(m7)
+    for _ in range(5):
+        q = rng.uniform(*s5.joint_range.T)
+        d5.qpos[:], d7.qpos[:] = q, np.concatenate([q, [0.0, 0.0]])
+        mujoco.mj_kinematics(m5, d5)
+        mujoco.mj_kinematics(m7, d7)
+        np.testing.assert_allclose(d5.site_xpos[s5.site_id], d7.site_xpos[s7.site_id], atol=1e-12)
+        np.testing.assert_allclose(d5.site_xmat[s5.site_id], d7.site_xmat[s7.site_id], atol=1e-12)
+        hand5, hand7 = m5.body("human_hand").id, m7.body("human_hand").id
+        np.testing.assert_allclose(d5.xpos[hand5], d7.xpos[hand7], atol=1e-12)
+        np.testing.assert_allclose(d5.xmat[hand5], d7.xmat[hand7], atol=1e-12)
+
+
+@pytest.mark.parametrize("xml", [EXO_ARM_XML, EXO_ARM_5DOF_XML, RRR_XML])
+def test_verify_model_script(xml, capsys):
+    """scripts/verify_model.py: VDC == mj_inverse to 1e-9 on every bundled model; ExoArm-v0's own requirements
+    are notes (rrr.xml has no handle site and no joint ranges), failures with --env."""
+    import json
+    import runpy
+
+    main = runpy.run_path("scripts/verify_model.py")["main"]
+    assert main([xml, "--states", "20", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ok"] and out["max_rel_error"] <= 1e-9
+    usable = xml != RRR_XML
+    assert (out["exo_arm_env_problems"] == []) == usable
+    assert main([xml, "--states", "5", "--env"]) == (0 if usable else 2)
