@@ -1,16 +1,35 @@
 """Entry points of the user-facing commands that need trained agents (thin scripts call these).
 
 ``evaluate_baseline``: the baseline evaluation of ``exo_gym.experiments.evaluation`` with ``--agent RUN_DIR``
-rows. The path runs one way: the script parses, ``agents`` loads each policy, the experiments evaluate.
+rows. The path runs one way: the script parses, ``agents`` loads each policy, the experiments evaluate. Every
+argument is checked (``--episodes``, ``--duration``, ``--out`` writable, each ``--agent`` loadable) before the
+evaluation starts, so a bad one costs no evaluation time.
 """
 
 from __future__ import annotations
 
+import argparse
 import os
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from agents.loading import load_agent
+
+
+def check_output_dir(out: str) -> str | None:
+    """Why ``out`` cannot be the output directory (None if it can: it exists or was created, and is writable)."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        return f"{out} exists and is not a directory"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        return f"{out} is not a writable directory ({exc.strerror or exc})"
+    return None
 
 
 def evaluate_baseline(argv: Sequence[str] | None = None) -> dict[str, Any]:
@@ -18,11 +37,21 @@ def evaluate_baseline(argv: Sequence[str] | None = None) -> dict[str, Any]:
     from exo_gym.experiments.evaluation import build_parser, run
 
     parser = build_parser()
+    parser.formatter_class = argparse.ArgumentDefaultsHelpFormatter
     args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if not args.duration > 0:
+        parser.error(f"--duration must be > 0 s, got {args.duration}")
+    if (why := check_output_dir(args.out)) is not None:
+        parser.error(f"--out {why}")
     agents = {}
     for run_dir in args.agent:
+        label = f"agent:{os.path.basename(os.path.normpath(run_dir))}"
+        if label in agents:
+            parser.error(f"--agent {run_dir}: another --agent has the same directory name ({label})")
         try:
-            agents[f"agent:{os.path.basename(os.path.normpath(run_dir))}"] = load_agent(run_dir)
+            agents[label] = load_agent(run_dir)
         except ValueError as exc:
             parser.error(f"--agent {run_dir}: {exc}")
     return run(args, agents)

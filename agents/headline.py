@@ -1,8 +1,6 @@
 """The headline residual-RL experiment: residual agent on VDC-NAL vs VDC-NAL alone vs RL from scratch.
 
-    python scripts/headline_residual.py --timesteps 30000 --out results/headline
-
-The library behind ``scripts/headline_residual.py``.
+The library behind ``scripts/headline_residual.py`` (its ``--help`` text is ``DESCRIPTION``):
 
 1. trains, in two parallel processes with the same budget and seed, the residual agent (ExoArmResidual-v0)
    and the from-scratch agent (ExoArm-v0), with scripts/train_residual.py's code (runs in OUT/runs/);
@@ -64,25 +62,62 @@ def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, floa
     plt.close(fig)
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--algo", default="sac", choices=tuple(ALGOS))
-    p.add_argument("--timesteps", type=int, default=40000)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--episodes", type=int, default=6)
-    p.add_argument("--eval-seed", type=int, default=0, help="first held-out evaluation seed (the baseline's: 0)")
-    p.add_argument("--human", default="intent")
-    p.add_argument("--out", default="results/headline")
-    p.add_argument("--skip-train", action="store_true")
-    p.add_argument("--eval-freq", type=int, default=5000)
-    args = p.parse_args(argv)
+DESCRIPTION = """\
+The headline residual-RL experiment: a residual agent on VDC-NAL (ExoArmResidual-v0) vs VDC-NAL alone vs the
+same algorithm from scratch (ExoArm-v0), with the same training budget and seed, evaluated on the baseline
+evaluation's held-out episodes and human. Writes OUT/results.json and OUT/learning_curves.png, trains in
+OUT/runs/ and prints the table.
 
+example: python scripts/headline_residual.py --timesteps 30000 --out results/headline
+"""
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="headline_residual.py", description=DESCRIPTION, formatter_class=_Formatter)
+    p.add_argument("--algo", default="sac", choices=tuple(ALGOS), help="RL algorithm of both agents")
+    p.add_argument("--timesteps", type=int, default=40000, help="training env steps of each agent")
+    p.add_argument("--seed", type=int, default=0, help="training seed (models and training episodes)")
+    p.add_argument("--episodes", type=int, default=6, help="held-out evaluation episodes per row")
+    p.add_argument("--eval-seed", type=int, default=0, help="first held-out evaluation seed (the baseline's: 0)")
+    p.add_argument("--human", choices=("intent", "passive", "none"), default="intent", help="wearer model")
+    p.add_argument("--out", default="results/headline", help="output directory (results.json, plot, runs/)")
+    p.add_argument("--skip-train", action="store_true", help="re-evaluate the agents already in OUT/runs/")
+    p.add_argument("--force", action="store_true", help="retrain over agents already in OUT/runs/")
+    p.add_argument("--eval-freq", type=int, default=5000, help="env steps between periodic evaluations")
+    return p
+
+
+def _check_args(p: argparse.ArgumentParser, args: argparse.Namespace, runs: dict[str, Path]) -> None:
+    """Every argument checked before any training or evaluation starts."""
+    from agents.rundir import holds_run
+
+    for name in ("timesteps", "episodes", "eval_freq"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    if out.exists() and not out.is_dir():
+        p.error(f"--out {args.out} exists and is not a directory")
+    for run in runs.values():
+        if args.skip_train and not (run / "model.zip").exists():
+            p.error(f"--skip-train: {run} holds no trained agent; train first (without --skip-train)")
+        if not args.skip_train and holds_run(run) and not args.force:
+            p.error(f"{run} already holds a training run; pass --force to retrain or --skip-train to re-evaluate")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
+    args = p.parse_args(argv)
+    out = Path(args.out)
     runs = {
         f"residual-{args.algo}": out / "runs" / f"{args.algo}_residual",
         f"scratch-{args.algo}": out / "runs" / f"{args.algo}_scratch",
     }
+    _check_args(p, args, runs)
+    out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     if not args.skip_train:
         from concurrent.futures import ProcessPoolExecutor
@@ -92,7 +127,8 @@ def main(argv: list[str] | None = None) -> int:
 
         configs = [
             TrainConfig(algo=args.algo, base=base, timesteps=args.timesteps, seed=args.seed, out=str(run),
-                        eval_freq=args.eval_freq, env_kwargs={"human": args.human}, progress_bar=(i == 0))
+                        eval_freq=args.eval_freq, env_kwargs={"human": args.human}, progress_bar=(i == 0),
+                        force=args.force)
             for i, (base, run) in enumerate(zip(("vdc-nal", "none"), runs.values(), strict=True))
         ]  # fmt: skip
         # one process per agent (2 cores); one progress bar on the terminal

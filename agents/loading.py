@@ -53,20 +53,35 @@ class LoadedAgent:
 
 
 def load_agent(run_dir: str | Path) -> LoadedAgent:
-    """The agent of a training run directory (or of a model .zip next to its config.json)."""
+    """The agent of a training run directory (or of a model .zip next to its config.json).
+
+    Raises ValueError naming the file when the run is incomplete or a file is damaged (e.g. a truncated zip).
+    """
     path = Path(run_dir)
     run = path.parent if path.suffix == ".zip" else path
     model_path = path if path.suffix == ".zip" else run / "model.zip"
     cfg_path = run / "config.json"
     if not model_path.exists() or not cfg_path.exists():
         raise ValueError(f"{run} is not a training run: it needs model.zip and config.json (agents.training)")
-    config = json.loads(cfg_path.read_text())
-    algo = config["config"]["algo"]
-    model = ALGOS[algo].load(str(model_path), device="cpu")
+    try:
+        config = json.loads(cfg_path.read_text())
+        algo = config["config"]["algo"]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"{cfg_path}: not a training run's config.json ({type(exc).__name__}: {exc})") from None
+    if algo not in ALGOS:
+        raise ValueError(f"{cfg_path}: algo {algo!r} is not one of {tuple(ALGOS)}")
+    try:
+        model = ALGOS[algo].load(str(model_path), device="cpu")
+    except Exception as exc:  # noqa: BLE001  (a truncated or foreign zip: say which file)
+        raise ValueError(f"{model_path}: cannot load the {algo} model ({type(exc).__name__}: {exc})") from None
     normalizer = None
     vn = run / "vecnormalize.pkl"
-    if config.get("normalize") and vn.exists():
-        with vn.open("rb") as f:
-            normalizer = pickle.load(f)  # a VecNormalize without its venv: normalize_obs() works on its own
-        normalizer.training = False
+    if config.get("normalize"):
+        if not vn.exists():
+            raise ValueError(f"{vn}: missing; the agent was trained on normalised observations")
+        try:
+            normalizer = pickle.loads(vn.read_bytes())  # a VecNormalize without its venv: normalize_obs() works
+            normalizer.training = False
+        except Exception as exc:  # noqa: BLE001
+            raise ValueError(f"{vn}: cannot load the VecNormalize statistics ({type(exc).__name__}: {exc})") from None
     return LoadedAgent(model, normalizer, config, run)

@@ -270,6 +270,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         "config": run_config,
         "env_id": cfg.env_id,
         "status": "interrupted" if interrupted else "done",
+        "signal": stop.signum,
         "hyperparams": hp_as_given,
         "num_timesteps": int(model.num_timesteps),
         "resumed_from": None if ckpt is None else int(ckpt.steps),

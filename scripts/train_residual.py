@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
                  f"({disk['filled_replay_buffer_bytes']:,} bytes); "
                  f"saved buffer {disk['saved_replay_buffer_bytes']:,} bytes")  # fmt: skip
     print(line)
-    return 130 if summary["status"] == "interrupted" else 0
+    return 128 + int(summary["signal"]) if summary["status"] == "interrupted" else 0
 
 
 if __name__ == "__main__":
