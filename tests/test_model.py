@@ -16,7 +16,7 @@ from exo_gym.model import (
 )
 
 # docs/design.md §4 table: range (deg), torque limit (N·m), armature (kg·m²); axes z, z, z, z, x, z, y
-DESIGN = [
+JOINT_TABLE = [
     ((-40, 150), 40, 0.05),
     ((-10, 140), 40, 0.05),
     ((-70, 60), 15, 0.02),
@@ -42,13 +42,13 @@ def test_joint_axes_ranges_limits_armature(exo):
     assert info.joint_names == EXO_JOINT_NAMES and info.actuator_names == EXO_JOINT_NAMES
     np.testing.assert_array_equal(m.jnt_axis, AXES)
     np.testing.assert_array_equal(m.jnt_type, [mujoco.mjtJoint.mjJNT_HINGE] * 7)
-    np.testing.assert_allclose(np.degrees(m.jnt_range), [r for r, _, _ in DESIGN], atol=1e-9)
+    np.testing.assert_allclose(np.degrees(m.jnt_range), [r for r, _, _ in JOINT_TABLE], atol=1e-9)
     assert np.all(m.jnt_limited)
-    np.testing.assert_allclose(info.torque_limits, [t for _, t, _ in DESIGN])
-    np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], [t for _, t, _ in DESIGN])
+    np.testing.assert_allclose(info.torque_limits, [t for _, t, _ in JOINT_TABLE])
+    np.testing.assert_allclose(m.actuator_ctrlrange[:, 1], [t for _, t, _ in JOINT_TABLE])
     assert np.all(m.actuator_ctrllimited) and np.all(m.actuator_gear[:, 0] == 1)
     np.testing.assert_array_equal(m.actuator_trnid[:, 0], np.arange(7))
-    np.testing.assert_allclose(m.dof_armature, [a for _, _, a in DESIGN])
+    np.testing.assert_allclose(m.dof_armature, [a for _, _, a in JOINT_TABLE])
     assert np.all((m.dof_frictionloss >= 0.05) & (m.dof_frictionloss <= 1.0))
     assert np.all((m.dof_damping >= 0.02) & (m.dof_damping <= 0.5))
     assert m.opt.timestep == 0.001

@@ -1,5 +1,5 @@
 <!--
-  ABLE-like 7-DoF right-arm upper-limb exoskeleton worn by a person (exo-gym, DESIGN.md section 2).
+  ABLE-like 7-DoF right-arm upper-limb exoskeleton worn by a person (exo-gym, docs/design.md §4).
 
   World: z up, gravity -9.81 z, the wearer faces +x, the right side is -y, the shoulder centre is at
   (0, 0, 1.4) m. Zero configuration: arm hanging straight down, palm facing the body (+y).
