@@ -19,6 +19,11 @@ keeps L̂ ≻ 0 (physical consistency) for any step, unlike explicit Euler. One 
 the motors. The dimensionless step κ = c·max|d| is reported; keep it ≲ 0.1 by raising γ. A RuntimeWarning is
 issued (once per estimator) when κ > 1; the step is never clamped, which would break the cancellation.
 
+``RobustNaturalAdaptationLaw`` ("nal-robust", for a person in the loop): the NAL step followed by the
+Bregman (log-det) projection of L̂ onto the geodesic box C = {L : L₀/ρ ≼ L ≼ ρ L₀} around the prior L₀
+(``geodesic_box_projection``; the 1×1 analogue Î ∈ [I₀/ρ, ρ I₀] for the motors), and no adaptation while a
+commanded joint torque is clipped (``freeze_when_saturated``). See the class docstring for why it is bounded.
+
 ``ProjectionLaw`` (eqs. 8–9): the original adaptive VDC on Zhu's 13-parameter θ, φ = T θ
 (``zhu_to_phi_matrix``), gradient Tᵀ s, per-parameter gains ρ_i and box bounds. 13 gains and 26 bounds per
 body (the paper's 39 and 78 for n = 3). Box bounds do *not* keep f(T θ̂) ≻ 0.
@@ -47,6 +52,15 @@ from controllers.rigid_body import (
 
 N_THETA = 13
 """Length of Zhu's parameter vector θ (eq. 6)."""
+
+EXP_MAX = 700.0
+"""Largest exponent the motor law's exp is evaluated at (exp(709.8) overflows a float64)."""
+
+DEFAULT_BOX_RATIO = 3.2
+"""ρ of ``RobustNaturalAdaptationLaw``: every estimate stays in L₀/ρ ≼ L̂ ≼ ρ L₀ (mass within [m₀/ρ, ρ m₀]).
+Chosen so the wearer fits: the heaviest person of the simulated range (100 kg, segments +10 %) at most triples
+a link's mass (×3.01 on the forearm link of the 7-DoF exo), so ρ ≥ 3.01 leaves room for the true mass, and
+ρ·3.01 < 10 keeps every mass estimate within 10× of the true one whatever the person does."""
 
 KAPPA_WARN = 1.0
 """The NAL warns (once per estimator) when the dimensionless step κ = (dt/γ)·max|d| exceeds this."""
@@ -131,6 +145,23 @@ def nal_exp_step_factor(F: np.ndarray, S: np.ndarray, c: float) -> tuple[np.ndar
     return (F @ U) * np.exp(0.5 * c * d), float(c * np.max(np.abs(d)))
 
 
+def geodesic_box_projection(F: np.ndarray, K0: np.ndarray, K0_inv: np.ndarray, rho: float) -> tuple[np.ndarray, bool]:
+    """Bregman (log-det) projection of L = F Fᵀ onto C = {Y : L₀/ρ ≼ Y ≼ ρ L₀}, L₀ = K₀ K₀ᵀ.
+
+    argmin_{Y∈C} D_F(Y‖L) (eq. 24's divergence) is eigenvalue clipping in L₀-whitened coordinates:
+    G = K₀⁻¹ F, G Gᵀ = U diag(w) Uᵀ, Y = K₀ U diag(clip(w, 1/ρ, ρ)) Uᵀ K₀ᵀ. (D_F is invariant under the
+    congruence Y ↦ K₀⁻¹ Y K₀⁻ᵀ, which maps C onto {I/ρ ≼ X ≼ ρ I}; there the problem is spectral and
+    separates per eigenvalue into min_y −log y + y/w on [1/ρ, ρ], solved by y = clip(w).) Any factor of L₀
+    gives the same Y. Returns (F⁺, clipped) with L⁺ = F⁺ F⁺ᵀ; F⁺ is F itself when L ∈ C already.
+    """
+    G = K0_inv @ F
+    w, U = np.linalg.eigh(G @ G.T)
+    lo, hi = 1.0 / rho, rho
+    if w[0] >= lo and w[-1] <= hi:
+        return F, False
+    return K0 @ (U * np.sqrt(np.clip(w, lo, hi))), True
+
+
 def log_det_divergence(L: np.ndarray, L_hat: np.ndarray) -> float:
     """Bregman (log-det) divergence D_F(L‖L̂) = log(|L̂|/|L|) + tr(L̂⁻¹ L) − n (eq. 24); ≥ 0, = 0 iff L = L̂."""
     L = np.atleast_2d(np.asarray(L, dtype=float))
@@ -197,9 +228,14 @@ class Estimator(ABC):
 
 
 class AdaptationLaw(ABC):
-    """A family of estimators with its tuning-parameter count."""
+    """A family of estimators with its tuning-parameter count.
+
+    ``freeze_when_saturated``: the controller skips every update of a step whose commanded torque is clipped
+    at some joint (needs the controller's ``torque_limits``).
+    """
 
     name: str
+    freeze_when_saturated: bool = False
 
     @abstractmethod
     def body_estimator(self, phi0: np.ndarray) -> Estimator:
@@ -216,6 +252,16 @@ class AdaptationLaw(ABC):
     @abstractmethod
     def n_bounds(self, n_bodies: int) -> int:
         """Number of parameter bounds of the rigid-body part for n_bodies bodies."""
+
+    def n_motor_gains(self, n_joints: int) -> int:
+        """Number of tuning gains of the motor-inertia part for n_joints adapted motors (NAL: γ_a)."""
+        _check_n_bodies(n_joints)
+        return 1 if self.n_gains(1) else 0
+
+    def n_motor_bounds(self, n_joints: int) -> int:
+        """Number of bounds of the motor-inertia part (projection: lower and upper per motor)."""
+        _check_n_bodies(n_joints)
+        return 0
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -256,6 +302,8 @@ class _NALBodyEstimator(Estimator):
 
     @property
     def min_eig(self) -> float:
+        if not np.all(np.isfinite(self._L)):
+            return float("nan")
         return float(np.linalg.eigvalsh(self._L)[0])
 
     def update(self, s: np.ndarray, dt: float) -> None:
@@ -308,6 +356,11 @@ class _NALMotorEstimator(Estimator):
     def update(self, s: np.ndarray, dt: float) -> None:
         s = _check_signal(s, 1, "a motor (s = [q̈_r (q̇_r − q̇)])")
         x = _check_dt(dt) / self.gamma_a * float(s[0]) * float(self._phi[0])
+        if not x <= EXP_MAX:  # also catches NaN
+            raise FloatingPointError(
+                f"NAL motor step overflowed: Î = {self._phi[0]:.3g} kg·m² would grow by exp({x:.3g}) in one step "
+                f"(dt = {dt:g}, γ_a = {self.gamma_a:g}, s = {s[0]:.3g})"
+            )
         self._phi = self._phi * math.exp(x)
         self.kappa = abs(x)
         if self.kappa > KAPPA_WARN and not self._warned:
@@ -355,6 +408,110 @@ class NaturalAdaptationLaw(AdaptationLaw):
 
     def __repr__(self) -> str:
         return f"NaturalAdaptationLaw(gamma={self.gamma:g}, gamma_a={self.gamma_a:g})"
+
+
+# ----------------------------------------------------------------------------------------------------------
+# Robust natural adaptation law (a person in the loop)
+# ----------------------------------------------------------------------------------------------------------
+
+
+class _RobustNALBodyEstimator(_NALBodyEstimator):
+    """The NAL step (eq. 31, exponential map) followed by ``geodesic_box_projection`` onto L₀/ρ ≼ L̂ ≼ ρ L₀."""
+
+    def __init__(self, phi0: np.ndarray, gamma: float, rho: float) -> None:
+        super().__init__(phi0, gamma)
+        self.rho = rho
+        self._K0_inv = np.linalg.inv(self._F0)
+        self.projected = False
+
+    def reset(self) -> None:
+        super().reset()
+        self.projected = False
+
+    def update(self, s: np.ndarray, dt: float) -> None:
+        super().update(s, dt)
+        F, self.projected = geodesic_box_projection(self._F, self._F0, self._K0_inv, self.rho)
+        if self.projected:
+            self._F = F
+            self._L = F @ F.T
+            self._phi = phi_from_pseudo_inertia(self._L)
+
+
+class _RobustNALMotorEstimator(_NALMotorEstimator):
+    """The 1×1 law Î⁺ = Î exp(c s Î) clipped to [I₀/ρ, ρ I₀], evaluated in log space (no overflow)."""
+
+    def __init__(self, inertia0: float, gamma_a: float, rho: float) -> None:
+        super().__init__(inertia0, gamma_a)
+        self.rho = rho
+        self._log_lo, self._log_hi = math.log(self._I0 / rho), math.log(self._I0 * rho)
+        self.projected = False
+
+    def reset(self) -> None:
+        super().reset()
+        self.projected = False
+
+    def update(self, s: np.ndarray, dt: float) -> None:
+        s = _check_signal(s, 1, "a motor (s = [q̈_r (q̇_r − q̇)])")
+        x = _check_dt(dt) / self.gamma_a * float(s[0]) * float(self._phi[0])
+        self.kappa = abs(x)
+        log_new = math.log(float(self._phi[0])) + x
+        self.projected = not self._log_lo <= log_new <= self._log_hi
+        self._phi = np.array([math.exp(min(max(log_new, self._log_lo), self._log_hi))])
+
+
+class RobustNaturalAdaptationLaw(NaturalAdaptationLaw):
+    """``"nal-robust"``: the NAL kept in a geodesic box around the prior and frozen while a torque is clipped.
+
+    Per step, every body estimate takes the paper's NAL step (eq. 31, the exponential map) and is then
+    projected, in the Bregman sense of the NAL's own divergence D_F (eq. 24), onto
+    C = {L : L₀/ρ ≼ L ≼ ρ L₀}, L₀ the prior (initial) pseudo-inertia (``geodesic_box_projection``); a motor
+    inertia is clipped to [I₀/ρ, ρ I₀]. The controller does not adapt at all in a step whose commanded torque
+    is clipped at some joint (``freeze_when_saturated``; VDC then holds every estimate).
+
+    Why it is bounded and keeps the paper's argument:
+
+    * C is closed and convex (two LMIs); its elements satisfy L₀/ρ ≼ L̂, so λ_min(L̂) ≥ λ_min(L₀)/ρ > 0 and
+      every estimate is physically consistent *with margin*; L̂ ≼ ρ L₀ bounds the mass (m̂ ≤ ρ m₀), the first
+      moment and the inertia. One scalar ρ replaces the 26 bounds per body of the projection law (eqs. 8–9).
+      A leakage term could not do this: it is linear in L̂ while the law's growth L̂ S L̂ is quadratic, so a
+      persistent signal of one sign (a joint held at its torque limit, a person pushing against the motion)
+      makes the unmodified law, a Riccati-type flow, blow up in finite time.
+    * If the true L is in C, the generalized Pythagorean theorem of Bregman projections gives
+      D_F(L‖Π(L̂)) + D_F(Π(L̂)‖L̂) ≤ D_F(L‖L̂): the projection never increases the accompanying function
+      γ D_F(L‖L̂) (eq. 29), so the virtual-stability argument (eqs. 44–45) survives the projection.
+    * While a torque is clipped the applied torque is not the VDC law's, the cancellation of eqs. 27–31 does not
+      hold, and the adaptation signal s measures the torque deficit, not a parameter error; freezing keeps
+      γ D_F(L‖L̂) constant instead of integrating that deficit (conditional integration, the adaptive-control
+      form of anti-windup).
+
+    What it costs: nothing while the estimate stays inside C and no torque is clipped (it is then the paper's
+    law step for step); a true L outside C (a person whose segments more than ρ-fold a link's inertia in some
+    direction) is approximated by its projection, and adaptation pauses during saturation.
+
+    Gains: γ and γ_a as the NAL, and ρ (``DEFAULT_BOX_RATIO``); ``n_gains`` counts γ and ρ (γ_a with the motors).
+    """
+
+    name = "nal-robust"
+    freeze_when_saturated = True
+
+    def __init__(self, gamma: float, gamma_a: float | None = None, rho: float = DEFAULT_BOX_RATIO) -> None:
+        super().__init__(gamma, gamma_a)
+        self.rho = _check_positive(rho, "rho", "a finite box ratio ρ > 1 (estimates stay in L₀/ρ ≼ L̂ ≼ ρ L₀)")
+        if self.rho <= 1.0:
+            raise ValueError(f"rho must be > 1 (estimates stay in L₀/ρ ≼ L̂ ≼ ρ L₀; ρ = 1 freezes them), got {rho!r}")
+
+    def body_estimator(self, phi0: np.ndarray) -> Estimator:
+        return _RobustNALBodyEstimator(phi0, self.gamma, self.rho)
+
+    def motor_estimator(self, inertia0: float) -> Estimator:
+        return _RobustNALMotorEstimator(inertia0, self.gamma_a, self.rho)
+
+    def n_gains(self, n_bodies: int) -> int:
+        _check_n_bodies(n_bodies)
+        return 2
+
+    def __repr__(self) -> str:
+        return f"RobustNaturalAdaptationLaw(gamma={self.gamma:g}, gamma_a={self.gamma_a:g}, rho={self.rho:g})"
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -545,6 +702,12 @@ class ProjectionLaw(AdaptationLaw):
 
     def n_bounds(self, n_bodies: int) -> int:
         return 2 * N_THETA * _check_n_bodies(n_bodies)
+
+    def n_motor_gains(self, n_joints: int) -> int:
+        return _check_n_bodies(n_joints)
+
+    def n_motor_bounds(self, n_joints: int) -> int:
+        return 2 * _check_n_bodies(n_joints)
 
     def __repr__(self) -> str:
         return f"ProjectionLaw(rho={self.rho.tolist()}, relative_bound={self.relative_bound:g}, rho_a={self.rho_a:g})"

@@ -57,6 +57,7 @@ class _ReferenceTracker:
         self.clik = clik if clik is not None else CLIK(chain)
         self.q_r: np.ndarray | None = None
         self.qd_r = np.zeros(chain.n)
+        self._min_eig_L = min(min_eig_pseudo_inertia(p) for p in self.phis)
         if backend == "fast":
             from controllers.adaptation import FixedLaw
             from controllers.fast import FastVDCController
@@ -92,7 +93,12 @@ class _ReferenceTracker:
 
     @property
     def min_eig_L(self) -> float:
-        return min(min_eig_pseudo_inertia(p) for p in self.phis)
+        """λ_min over the links of the nominal L (constant: nothing is adapted)."""
+        return self._min_eig_L
+
+    def estimate_failure(self) -> str | None:
+        """Always None: the nominal parameters are fixed (and checked physically consistent at construction)."""
+        return None
 
     def _reference(self, q: np.ndarray, target: CartesianTarget) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self.q_r is None:
@@ -119,7 +125,11 @@ class PDGravityController(_ReferenceTracker):
         self.n_gains = 6 + 2 * chain.n
         self.n_bounds = 0
 
-    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:
+    def compute(
+        self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget, torque_offset: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Joint torques (n,) for the measured state and the desired pose (``torque_offset`` is not used: the
+        controller does not adapt)."""
         q, qd = self.chain.check_q(q), self.chain.check_q(qd, "qd")
         q_r, qd_r, _ = self._reference(q, target)
         zero = np.zeros(self.chain.n)
@@ -141,7 +151,11 @@ class ComputedTorqueController(_ReferenceTracker):
         self.n_gains = 6 + 2 * chain.n
         self.n_bounds = 0
 
-    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:
+    def compute(
+        self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget, torque_offset: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Joint torques (n,) for the measured state and the desired pose (``torque_offset`` is not used: the
+        controller does not adapt)."""
         q, qd = self.chain.check_q(q), self.chain.check_q(qd, "qd")
         q_r, qd_r, qdd_r = self._reference(q, target)
         qdd_cmd = qdd_r + self.kd * (qd_r - qd) + self.kp * (q_r - q)

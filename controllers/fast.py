@@ -48,21 +48,28 @@ from controllers.adaptation import (
     FixedLaw,
     NaturalAdaptationLaw,
     ProjectionLaw,
+    RobustNaturalAdaptationLaw,
     theta_from_phi,
 )
 from controllers.chain import Chain
 from controllers.clik import CLIK
+from controllers.errors import ControllerDivergence, estimate_failure
 from controllers.rigid_body import pseudo_inertia
 from controllers.trajectory import CartesianTarget
-from controllers.vdc import TuningCount, check_vdc_arguments
+from controllers.vdc import TuningCount, check_torque_limits, check_vdc_arguments
+
+SUPPORTED_LAWS = (FixedLaw, NaturalAdaptationLaw, RobustNaturalAdaptationLaw, ProjectionLaw)
+"""The adaptation laws the kernel implements (other laws run on the reference ``VDCController``)."""
 
 # ---- packed layouts (column offsets; numba treats module-level ints as compile-time constants) -------------
 # C: per-joint constants, shape (n+1, CW)
 C_AX, C_AN, C_KP, C_FR, C_FP, C_KB, C_KA, C_QP, C_LO, C_HI, C_MLO, C_MHI = 0, 3, 6, 12, 21, 24, 60, 61, 62, 75, 88, 89
-CW = 90
+C_LIM, C_K0, C_K0I, C_LLO, C_LHI = 90, 91, 107, 123, 124  # torque limit; robust NAL: K₀, K₀⁻¹, log(I₀/ρ), log(ρ I₀)
+CW = 125
 # G: global constants
 G_GRAV, G_XI, G_DAMP, G_KN, G_LAW, G_C, G_CA, G_RHO, G_RHOA, G_ADAPTM, G_DT = 0, 3, 39, 40, 41, 42, 43, 44, 57, 58, 59
-GW = 60
+G_BOX, G_FREEZE = 60, 61  # robust NAL: box ratio ρ; 1.0: no adaptation in a step with a clipped torque
+GW = 62
 # S: state, shape (n, SW)
 S_PHI, S_F, S_TH, S_IM = 0, 10, 26, 39
 SW = 40
@@ -72,27 +79,30 @@ W_FS, W_S, W_NEW, W_NPHI, W_NIM, W_Z, W_ZD, W_T1, W_T2, W_SM, W_KAP, W_KAPM = (
     45, 51, 61, 77, 87, 88, 89, 90, 91, 92, 93, 94)
 W_QDR_, W_QDDR_ = 95, 96  # q̇_r, q̈_r staged for the recursion
 W_RT = 97  # world rotation of {T_{i-1}} (= R_world of link i−1 · fixed_R[i]), shared by FK and the recursion
-WW = 106
+W_OFF = 106  # torque added after the controller (an RL residual), set by the wrapper; counted in the clip
+WW = 107
 # X: scratch vector
 X_A, X_LC, X_E, X_Y, X_YD, X_B, X_W1, X_CV, X_T1, X_T2 = 0, 36, 72, 78, 84, 90, 96, 102, 108, 114
 X_R, X_P, X_W, X_V, X_T9, X_Q, X_QD, X_QE = 120, 129, 132, 135, 138, 147, 151, 155
 X_VT, X_VRT, X_ART, X_VB, X_VRB, X_ARB, X_REL, X_REG, X_E6, X_FR, X_FT, X_GB = (
     160, 166, 172, 178, 184, 190, 196, 202, 262, 268, 274, 280)
 X_SG, X_M4, X_U4, X_FU, X_D4, X_MS = 283, 299, 315, 331, 347, 352
-XW = 368
+X_ERRI = 368  # index of the link/joint an error or a broken estimate refers to
+XW = 369
 
-LAW_FIXED, LAW_NAL, LAW_PROJECTION = 0, 1, 2
+LAW_FIXED, LAW_NAL, LAW_PROJECTION, LAW_NAL_ROBUST = 0, 1, 2, 3
 
 # kernel status codes (> 0: bit flags, < 0: errors)
-ST_BODY_KAPPA, ST_MOTOR_KAPPA = 1, 2
+ST_BODY_KAPPA, ST_MOTOR_KAPPA, ST_BAD_ESTIMATE = 1, 2, 4
 ERR_Q, ERR_QD, ERR_QUAT, ERR_TARGET, ERR_QDR, ERR_QDDR = -1, -2, -3, -4, -5, -6
-ERR_SIGNAL, ERR_NAL, ERR_SHAPE = -7, -8, -9
+ERR_SIGNAL, ERR_NAL, ERR_SHAPE, ERR_MOTOR = -7, -8, -9, -10
 QUAT_NORM_TOL = 1e-6
 KAPPA_WARN_ = float(KAPPA_WARN)
 
 
 def out_size(n: int) -> int:
-    return 32 * n + 6
+    """τ, q̇_r, q̈_r (3n), e (6), κ bounds, motor κ, Î_m (3n), φ̂ (10n), c M (16n), saturated (n), adapted (1)."""
+    return 33 * n + 7
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -482,6 +492,114 @@ def _phi_from_factor(F, fo, dst, do_):
 
 
 @njit(cache=True)
+def _box_projection(C, i, rho, wi, X):
+    """Bregman projection of L̂ = F Fᵀ (F in wi[W_NEW], 4×4 row-major) onto L₀/ρ ≼ L̂ ≼ ρ L₀ (reference:
+    ``adaptation.geodesic_box_projection``): G = K₀⁻¹ F, clip the eigenvalues of G Gᵀ to [1/ρ, ρ],
+    F ← K₀ U diag(√w). Skipped when Gershgorin's discs of G Gᵀ already lie in [1/ρ, ρ]."""
+    for r in range(4):
+        for c in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += C[i, C_K0I + 4 * r + k] * wi[W_NEW + 4 * k + c]
+            X[X_FU + 4 * r + c] = acc
+    for r in range(4):
+        for c in range(r, 4):
+            acc = 0.0
+            for k in range(4):
+                acc += X[X_FU + 4 * r + k] * X[X_FU + 4 * c + k]
+            X[X_M4 + 4 * r + c] = acc
+            X[X_M4 + 4 * c + r] = acc
+    lo, hi = 1.0 / rho, rho
+    inside = True
+    for r in range(4):
+        rad = 0.0
+        for c in range(4):
+            if c != r:
+                rad += abs(X[X_M4 + 4 * r + c])
+        d = X[X_M4 + 5 * r]
+        if d - rad < lo or d + rad > hi:
+            inside = False
+    if inside:
+        return
+    _jacobi4(X)
+    clipped = False
+    for k in range(4):
+        w = X[X_D4 + k]
+        if w < lo or w > hi:
+            clipped = True
+    if not clipped:
+        return
+    for c in range(4):
+        X[X_D4 + c] = math.sqrt(min(max(X[X_D4 + c], lo), hi))
+    for r in range(4):
+        for c in range(4):
+            acc = 0.0
+            for k in range(4):
+                acc += C[i, C_K0 + 4 * r + k] * X[X_U4 + 4 * k + c]
+            wi[W_NEW + 4 * r + c] = acc * X[X_D4 + c]
+
+
+@njit(cache=True)
+def _pseudo_inertia_pd(S, i, X):
+    """Whether L̂ = f(φ̂_i) (eq. 16) is positive definite: a 4×4 Cholesky factorisation with positive pivots."""
+    p = S[i, S_PHI:S_PHI + 10]
+    half_tr = 0.5 * (p[4] + p[5] + p[6])
+    A = X[X_MS:X_MS + 16]
+    A[0], A[5], A[10], A[15] = half_tr - p[4], half_tr - p[5], half_tr - p[6], p[0]
+    A[1] = A[4] = -p[7]
+    A[6] = A[9] = -p[8]
+    A[2] = A[8] = -p[9]
+    A[3], A[7], A[11] = p[1], p[2], p[3]
+    A[12], A[13], A[14] = p[1], p[2], p[3]
+    for j in range(4):
+        d = A[5 * j]
+        for k in range(j):
+            d -= A[4 * j + k] * A[4 * j + k]
+        if not (d > 0.0 and math.isfinite(d)):
+            return False
+        d = math.sqrt(d)
+        A[5 * j] = d
+        for r in range(j + 1, 4):
+            v = A[4 * r + j]
+            for k in range(j):
+                v -= A[4 * r + k] * A[4 * j + k]
+            A[4 * r + j] = v / d
+    return True
+
+
+@njit(cache=True)
+def min_eig_pseudo_inertias(phi):
+    """λ_min(f(φ̂_i)) of every row of phi (n, 10) by the 4×4 Jacobi solver (reference:
+    ``rigid_body.min_eig_pseudo_inertia``); NaN for a non-finite φ̂."""
+    n = phi.shape[0]
+    res = np.empty(n)
+    X = np.zeros(XW)
+    for i in range(n):
+        p = phi[i]
+        finite = True
+        for k in range(10):
+            if not math.isfinite(p[k]):
+                finite = False
+        if not finite:
+            res[i] = np.nan
+            continue
+        half_tr = 0.5 * (p[4] + p[5] + p[6])
+        A = X[X_M4:X_M4 + 16]
+        A[0], A[5], A[10], A[15] = half_tr - p[4], half_tr - p[5], half_tr - p[6], p[0]
+        A[1] = A[4] = -p[7]
+        A[6] = A[9] = -p[8]
+        A[2] = A[8] = -p[9]
+        A[3], A[7], A[11] = p[1], p[2], p[3]
+        A[12], A[13], A[14] = p[1], p[2], p[3]
+        _jacobi4(X)
+        m = X[X_D4]
+        for k in range(1, 4):
+            m = min(m, X[X_D4 + k])
+        res[i] = m
+    return res
+
+
+@njit(cache=True)
 def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
     """VDC forward/backward recursion (eqs. 32–35, 41–43, 47, 49) with φ̂ of S, then the adaptation step.
     q̇_r, q̈_r are read from Wk[:, W_QDR_], Wk[:, W_QDDR_]. Returns the status code."""
@@ -641,15 +759,27 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
     for i in range(n):
         out[n + i] = Wk[i, W_QDR_]
         out[2 * n + i] = Wk[i, W_QDDR_]
+    # --- saturation: |τ + offset| above the limit (the clip downstream) ---
+    any_sat = False
+    for j in range(n):
+        sat = abs(out[j] + Wk[j, W_OFF]) > C[j, C_LIM]
+        out[32 * n + 6 + j] = 1.0 if sat else 0.0
+        any_sat = any_sat or sat
     # --- adaptation signals ---
     for i in range(n):
         Wk[i, W_SM] = Wk[i, W_QDDR_] * (Wk[i, W_QDR_] - qd[i])
         for c in range(10):
             if not math.isfinite(Wk[i, W_S + c]):
+                X[X_ERRI] = i
                 return ERR_SIGNAL
         if not math.isfinite(Wk[i, W_SM]):
+            X[X_ERRI] = i
             return ERR_SIGNAL
     law = int(G[G_LAW])
+    adapt = not (G[G_FREEZE] != 0.0 and any_sat)
+    out[33 * n + 6] = 1.0 if adapt else 0.0
+    if not adapt:
+        law = LAW_FIXED  # this step's update is skipped: every estimate is held
     adapt_m = G[G_ADAPTM] != 0.0
     status = 0
     for k in range(16 * n):
@@ -660,7 +790,7 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
         Wk[i, W_NIM] = S[i, S_IM]
         for c in range(10):
             Wk[i, W_NPHI + c] = S[i, S_PHI + c]
-    if law == LAW_NAL:
+    if law == LAW_NAL or law == LAW_NAL_ROBUST:
         cb = G[G_C]
         for i in range(n):
             wi = Wk[i]
@@ -711,6 +841,7 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
                 for k in range(16):  # _jacobi4 destroyed M
                     X[X_M4 + k] = X[X_MS + k]
             if not math.isfinite(bound):
+                X[X_ERRI] = i
                 return ERR_NAL
             _expm_half(X, 0.5 * cb * math.sqrt(nrm2), 0.5 * cb)
             ok = True
@@ -723,14 +854,23 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
                         ok = False
                     wi[W_NEW + 4 * r + k] = acc
             if not ok:
+                X[X_ERRI] = i
                 return ERR_NAL
+            if law == LAW_NAL_ROBUST:
+                _box_projection(C, i, G[G_BOX], wi, X)
             _phi_from_factor(wi, W_NEW, wi, W_NPHI)
         if adapt_m:
             ca = G[G_CA]
             for i in range(n):
                 x = ca * Wk[i, W_SM] * S[i, S_IM]
-                Wk[i, W_NIM] = S[i, S_IM] * math.exp(x)
                 Wk[i, W_KAPM] = abs(x)
+                if law == LAW_NAL_ROBUST:  # Î exp(x) clipped to [I₀/ρ, ρ I₀], in log space
+                    Wk[i, W_NIM] = math.exp(min(max(math.log(S[i, S_IM]) + x, C[i, C_LLO]), C[i, C_LHI]))
+                else:
+                    if not x <= 700.0:  # exp overflows (or x is NaN)
+                        X[X_ERRI] = i
+                        return ERR_MOTOR
+                    Wk[i, W_NIM] = S[i, S_IM] * math.exp(x)
                 if abs(x) > KAPPA_WARN_:
                     status |= ST_MOTOR_KAPPA
     elif law == LAW_PROJECTION:
@@ -778,7 +918,7 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
     # --- commit ---
     for i in range(n):
         wi = Wk[i]
-        if law == LAW_NAL:
+        if law == LAW_NAL or law == LAW_NAL_ROBUST:
             for k in range(16):
                 S[i, S_F + k] = wi[W_NEW + k]
         elif law == LAW_PROJECTION:
@@ -791,6 +931,16 @@ def _recursion_and_update(q, qd, C, G, S, Wk, X, out):
         out[3 * n + 6 + i] = wi[W_KAP]
         out[4 * n + 6 + i] = wi[W_KAPM]
         out[5 * n + 6 + i] = wi[W_NIM]
+    # --- are the estimates still valid? (L̂ ≻ 0 by a Cholesky test, Î finite and > 0) ---
+    for i in range(n):
+        if not _pseudo_inertia_pd(S, i, X):
+            X[X_ERRI] = i
+            return status | ST_BAD_ESTIMATE
+    for i in range(n):
+        im = S[i, S_IM]
+        if not (math.isfinite(im) and im > 0.0):
+            X[X_ERRI] = n + i
+            return status | ST_BAD_ESTIMATE
     return status
 
 
@@ -807,7 +957,7 @@ def task_step(q, qd, pos, quat, twist, accel, C, G, S, Wk, X, out):
     """One task-space controller step (CLIK + VDC + adaptation). Returns a status code (see ST_*/ERR_*)."""
     n = C.shape[0] - 1
     if (q.shape[0] != n or qd.shape[0] != n or pos.shape[0] != 3 or quat.shape[0] != 4 or twist.shape[0] != 6
-            or accel.shape[0] != 6 or out.shape[0] < 32 * n + 6):
+            or accel.shape[0] != 6 or out.shape[0] < 33 * n + 7):
         return ERR_SHAPE
     if not _check_finite(q):
         return ERR_Q
@@ -829,7 +979,7 @@ def task_step(q, qd, pos, quat, twist, accel, C, G, S, Wk, X, out):
 def joint_step(q, qd, qd_r, qdd_r, C, G, S, Wk, X, out):
     """One joint-space controller step with given q̇_r, q̈_r."""
     n = C.shape[0] - 1
-    if q.shape[0] != n or qd.shape[0] != n or qd_r.shape[0] != n or qdd_r.shape[0] != n or out.shape[0] < 32 * n + 6:
+    if q.shape[0] != n or qd.shape[0] != n or qd_r.shape[0] != n or qdd_r.shape[0] != n or out.shape[0] < 33 * n + 7:
         return ERR_SHAPE
     if not _check_finite(q):
         return ERR_Q
@@ -872,7 +1022,6 @@ _ERRORS = {
     ERR_TARGET: (ValueError, "target pos, twist and accel must be finite"),
     ERR_QDR: (ValueError, "qd_r must be finite"),
     ERR_QDDR: (ValueError, "qdd_r must be finite"),
-    ERR_SIGNAL: (ValueError, "the adaptation signal s must be finite (non-finite required motion?)"),
 }
 
 
@@ -906,6 +1055,8 @@ class FastDiagnostics:
         """The NAL's dimensionless step c·max|eig(Fᵀ S F)| of each link (0 for other laws); computed on access."""
         n = self._n
         cM = self._out[16 * n + 6 : 32 * n + 6].reshape(n, 4, 4)
+        if not np.all(np.isfinite(cM)):
+            return np.full(n, np.inf)
         return np.abs(np.linalg.eigvalsh(cM)).max(axis=1)
 
     @property
@@ -925,10 +1076,20 @@ class FastDiagnostics:
         return self._out[6 * n + 6 : 16 * n + 6].reshape(n, 10)
 
     @property
+    def saturated(self) -> np.ndarray:
+        """(n,) bool: |τ + torque_offset| above the torque limit (all False without limits)."""
+        n = self._n
+        return self._out[32 * n + 6 : 33 * n + 6] != 0.0
+
+    @property
+    def adapted(self) -> bool:
+        """False when the law froze this step's update (``freeze_when_saturated``)."""
+        return bool(self._out[33 * self._n + 6] != 0.0)
+
+    @property
     def min_eig_L(self) -> np.ndarray:
-        """λ_min(f(φ̂_i)) after this step's update (> 0: physically consistent); computed on access."""
-        L = np.array([pseudo_inertia(p) for p in self.phi_hat])
-        return np.linalg.eigvalsh(L)[:, 0]
+        """λ_min(f(φ̂_i)) after this step's update (> 0: physically consistent; NaN if φ̂ is not finite)."""
+        return min_eig_pseudo_inertias(self.phi_hat)
 
 
 def _motor_bounds(est) -> tuple[float, float]:
@@ -954,14 +1115,16 @@ class FastVDCController(TuningCount):
         dt: float = 1e-3,
         clik: CLIK | None = None,
         adapt_motors: bool = True,
+        torque_limits: np.ndarray | None = None,
     ) -> None:
         phi0, m0, self.K_B, ka, dt = check_vdc_arguments(chain, phi0, motor_inertia0, K_B, k_a, dt)
         n = chain.n
-        if not isinstance(law, (NaturalAdaptationLaw, ProjectionLaw, FixedLaw)):
-            raise TypeError(
-                f"FastVDCController supports NaturalAdaptationLaw, ProjectionLaw and FixedLaw, got {law!r}; "
-                "use controllers.vdc.VDCController (backend='reference') for other laws"
+        if type(law) not in SUPPORTED_LAWS:
+            raise ValueError(
+                f"FastVDCController supports {[c.__name__ for c in SUPPORTED_LAWS]}, got {law!r}; "
+                "use controllers.vdc.VDCController (backend='reference', or 'auto') for other laws"
             )
+        self.torque_limits = check_torque_limits(chain, torque_limits)
         _ensure_compiled()
         self.k_a = ka
         self.chain = chain
@@ -971,8 +1134,7 @@ class FastVDCController(TuningCount):
         self.adapt_motors = bool(adapt_motors)
         self._motor0 = m0
         self._n = n
-        self._warned_body = np.zeros(n, dtype=bool)
-        self._warned_motor = np.zeros(n, dtype=bool)
+        self._warned = False
 
         C = np.zeros((n + 1, CW))
         C[:n, C_AX : C_AX + 3] = chain.axes
@@ -983,6 +1145,7 @@ class FastVDCController(TuningCount):
         C[:n, C_KB : C_KB + 36] = self.K_B.reshape(n, 36)
         C[:n, C_KA] = ka
         C[:n, C_QP] = self.clik.q_preferred
+        C[:n, C_LIM] = np.inf if self.torque_limits is None else self.torque_limits
         G = np.zeros(GW)
         G[G_GRAV : G_GRAV + 3] = chain.gravity_up
         G[G_XI : G_XI + 36] = self.clik.xi.reshape(36)
@@ -993,12 +1156,20 @@ class FastVDCController(TuningCount):
         S0 = np.zeros((n, SW))
         S0[:, S_PHI : S_PHI + 10] = phi0
         S0[:, S_IM] = m0
-        if isinstance(law, NaturalAdaptationLaw):
-            G[G_LAW] = LAW_NAL
+        if isinstance(law, NaturalAdaptationLaw):  # the robust law too
+            robust = isinstance(law, RobustNaturalAdaptationLaw)
+            G[G_LAW] = LAW_NAL_ROBUST if robust else LAW_NAL
             G[G_C] = self.dt / law.gamma
             G[G_CA] = self.dt / law.gamma_a
             for i in range(n):
-                S0[i, S_F : S_F + 16] = np.linalg.cholesky(pseudo_inertia(phi0[i])).reshape(16)
+                K0 = np.linalg.cholesky(pseudo_inertia(phi0[i]))
+                S0[i, S_F : S_F + 16] = K0.reshape(16)
+                if robust:
+                    C[i, C_K0 : C_K0 + 16] = K0.reshape(16)
+                    C[i, C_K0I : C_K0I + 16] = np.linalg.inv(K0).reshape(16)
+                    C[i, C_LLO], C[i, C_LHI] = math.log(m0[i] / law.rho), math.log(m0[i] * law.rho)
+            if robust:
+                G[G_BOX] = law.rho
         elif isinstance(law, ProjectionLaw):
             G[G_LAW] = LAW_PROJECTION
             G[G_RHO : G_RHO + 13] = law.rho
@@ -1012,20 +1183,47 @@ class FastVDCController(TuningCount):
                 C[i, C_MLO], C[i, C_MHI] = _motor_bounds(law.motor_estimator(float(m0[i])))
         else:
             G[G_LAW] = LAW_FIXED
+        G[G_FREEZE] = 1.0 if law.freeze_when_saturated else 0.0
         self._C, self._G, self._S0 = C, G, S0
         self._S = S0.copy()
         self._Wk = np.zeros((n + 1, WW))
         self._X = np.zeros(XW)
         self._out_size = out_size(n)
+        self._bad_estimate = -1
         self.last: FastDiagnostics | None = None
 
     # -- state ---------------------------------------------------------------------------------------
     def reset(self) -> None:
-        """Restore the initial estimates (the controller's whole state)."""
+        """Restore the initial estimates (the controller's whole state). The κ warning stays once per controller."""
         self._S[:] = self._S0
-        self._warned_body[:] = False
-        self._warned_motor[:] = False
+        self._Wk[:, W_OFF] = 0.0
+        self._bad_estimate = -1
         self.last = None
+
+    @property
+    def min_eig_L(self) -> float:
+        """λ_min over the links of the current L̂ (> 0: physically consistent)."""
+        return float(np.min(min_eig_pseudo_inertias(self._S[:, S_PHI : S_PHI + 10])))
+
+    def estimate_failure(self) -> str | None:
+        """None while every estimate is valid (the kernel's Cholesky test of each L̂, Î finite > 0), else what is
+        broken (link, quantity, value)."""
+        if self._bad_estimate < 0:
+            return None
+        phi = self._S[:, S_PHI : S_PHI + 10]
+        eig = min_eig_pseudo_inertias(phi)
+        msg = estimate_failure(self.chain.joint_names, eig, phi, self._S[:, S_IM])
+        if msg is None:  # the Cholesky test failed where the eigenvalue solver still sees λ_min > 0 (round-off)
+            i = self._bad_estimate % self._n
+            msg = (f"link {i + 1} ({self.chain.joint_names[i]}) pseudo-inertia estimate is numerically singular "
+                   f"(Cholesky failed, λ_min(L̂) = {eig[i]:.3g})")  # fmt: skip
+        return msg
+
+    def _set_offset(self, torque_offset: np.ndarray | None) -> None:
+        if torque_offset is None:
+            self._Wk[: self._n, W_OFF] = 0.0
+        else:
+            self._Wk[: self._n, W_OFF] = _vec(torque_offset, self._n, "torque_offset")
 
     @property
     def phi_hat(self) -> np.ndarray:
@@ -1038,9 +1236,12 @@ class FastVDCController(TuningCount):
         return self._S[:, S_IM].copy()
 
     # -- control -------------------------------------------------------------------------------------
-    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:
+    def compute(
+        self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget, torque_offset: np.ndarray | None = None
+    ) -> np.ndarray:
         """Task-space control: CLIK then VDC. Returns the joint torques (n,) and adapts."""
         n = self._n
+        self._set_offset(torque_offset)
         out = np.empty(self._out_size)
         try:  # fast path: float64 C-contiguous arrays (shapes are checked in the kernel)
             st = task_step(q, qd, target.pos, target.quat, target.twist, target.accel,
@@ -1061,9 +1262,13 @@ class FastVDCController(TuningCount):
         self.last = FastDiagnostics(out, n, False)
         return out[:n]
 
-    def compute_joint(self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray) -> np.ndarray:
+    def compute_joint(
+        self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray,
+        torque_offset: np.ndarray | None = None,
+    ) -> np.ndarray:  # fmt: skip
         """Joint-space control with given required velocities/accelerations (e.g. q̇_r = q̇_d + λ(q_d − q))."""
         n = self._n
+        self._set_offset(torque_offset)
         out = np.empty(self._out_size)
         try:
             st = joint_step(q, qd, qd_r, qdd_r, self._C, self._G, self._S, self._Wk, self._X, out)
@@ -1081,58 +1286,44 @@ class FastVDCController(TuningCount):
         return out[:n]
 
     def _status(self, st: int) -> None:
+        n = self._n
         if st < 0:
+            i = int(self._X[X_ERRI])
+            name = self.chain.joint_names[i] if 0 <= i < n else "?"
             if st == ERR_NAL:
-                kap = self._Wk[: self._n, W_KAP].max()
-                law = self.law
-                raise FloatingPointError(
-                    f"NAL step overflowed (κ = {kap:.3g}, dt = {self.dt:g}, γ = {law.gamma:g}): raise γ (keep κ ≲ 0.1)"
+                kap = self._Wk[i, W_KAP]
+                raise ControllerDivergence(
+                    f"link {i + 1} ({name}) estimate: NAL step overflowed (κ = {kap:.3g}, dt = {self.dt:g}, "
+                    f"γ = {self.law.gamma:g}; mass estimate {self._S[i, S_PHI]:.3g} kg)"
+                )
+            if st == ERR_MOTOR:
+                raise ControllerDivergence(
+                    f"motor {i + 1} ({name}) estimate: NAL motor step overflowed: Î = {self._S[i, S_IM]:.3g} kg·m² "
+                    f"would grow by exp({self._Wk[i, W_KAPM]:.3g}) in one step (dt = {self.dt:g}, "
+                    f"γ_a = {self.law.gamma_a:g})"
+                )
+            if st == ERR_SIGNAL:
+                raise ControllerDivergence(
+                    f"link {i + 1} ({name}): the adaptation signal s = Wᵀ(V_r − V) is not finite (the required "
+                    "motion q̇_r, q̈_r overflowed)"
                 )
             exc, msg = _ERRORS[st]
             raise exc(msg)
-        n = self._n
-        if st & ST_BODY_KAPPA:
-            for i in range(n):
-                kap = self._Wk[i, W_KAP]
-                if kap > KAPPA_WARN and not self._warned_body[i]:
-                    self._warned_body[i] = True
-                    warnings.warn(
-                        f"NAL step κ = (dt/γ)·max|d| = {kap:.3g} > {KAPPA_WARN:g} (dt = {self.dt:g}, "
-                        f"γ = {self.law.gamma:g}): the estimate jumps by a factor exp(κ) in one step; raise γ "
-                        "(keep κ ≲ 0.1). The step is not clamped.",
-                        RuntimeWarning,
-                        stacklevel=3,
-                    )
-        if st & ST_MOTOR_KAPPA:
-            for i in range(n):
-                kap = self._Wk[i, W_KAPM]
-                if kap > KAPPA_WARN and not self._warned_motor[i]:
-                    self._warned_motor[i] = True
-                    warnings.warn(
-                        f"NAL motor step κ = {kap:.3g} > {KAPPA_WARN:g} (dt = {self.dt:g}, "
-                        f"γ_a = {self.law.gamma_a:g}): raise γ_a (keep κ ≲ 0.1). The step is not clamped.",
-                        RuntimeWarning,
-                        stacklevel=3,
-                    )
-
-
-def make_vdc_controller(
-    chain: Chain,
-    phi0: np.ndarray,
-    motor_inertia0: np.ndarray,
-    law: AdaptationLaw,
-    *,
-    backend: str = "fast",
-    **kwargs,
-):
-    """A VDC controller: ``backend="fast"`` (numba, the default) or ``"reference"`` (readable numpy)."""
-    if backend == "fast":
-        return FastVDCController(chain, phi0, motor_inertia0, law, **kwargs)
-    if backend == "reference":
-        from controllers.vdc import VDCController
-
-        return VDCController(chain, phi0, motor_inertia0, law, **kwargs)
-    raise ValueError(f"backend must be 'fast' or 'reference', got {backend!r}")
+        if st & ST_BAD_ESTIMATE:
+            self._bad_estimate = int(self._X[X_ERRI])
+        if st & (ST_BODY_KAPPA | ST_MOTOR_KAPPA) and not self._warned:
+            self._warned = True  # once per controller, for all its estimators and episodes
+            links = [i + 1 for i in range(n) if self._Wk[i, W_KAP] > KAPPA_WARN]
+            motors = [i + 1 for i in range(n) if self._Wk[i, W_KAPM] > KAPPA_WARN]
+            kap = max(self._Wk[:n, W_KAP].max(), self._Wk[:n, W_KAPM].max())
+            warnings.warn(
+                f"NAL step κ = (dt/γ)·max|d| = {kap:.3g} > {KAPPA_WARN:g} (links {links}, motors {motors}; "
+                f"dt = {self.dt:g}, γ = {self.law.gamma:g}, γ_a = {self.law.gamma_a:g}): the estimate jumps by a "
+                "factor exp(κ) in one step; raise γ (keep κ ≲ 0.1) or adapt at the physics rate. The step is not "
+                "clamped. (Warned once per controller.)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
 
 
 _COMPILED = False
@@ -1148,6 +1339,7 @@ def _ensure_compiled() -> None:
     warm_up()
     task_step.disable_compile()
     joint_step.disable_compile()
+    min_eig_pseudo_inertias(np.zeros((1, 10)))
 
 
 def warm_up() -> float:
@@ -1161,8 +1353,8 @@ def warm_up() -> float:
     axes = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
     chain = Chain(axes, np.zeros((n, 3)), np.array([np.eye(3)] * (n + 1)), np.array([[0.0, 0.0, 0.1]] * (n + 1)))
     phi = np.tile([1.0, 0.0, 0.0, 0.0, 0.01, 0.01, 0.01, 0.0, 0.0, 0.0], (n, 1))
-    for law in (NaturalAdaptationLaw(10.0), FixedLaw()):
-        c = FastVDCController(chain, phi, np.full(n, 0.01), law)
+    for law in (NaturalAdaptationLaw(10.0), FixedLaw(), RobustNaturalAdaptationLaw(10.0)):
+        c = FastVDCController(chain, phi, np.full(n, 0.01), law, torque_limits=np.ones(n))
         c.compute_joint(np.zeros(n), np.zeros(n), np.ones(n), np.ones(n))
         tgt = CartesianTarget(np.zeros(3), np.array([1.0, 0, 0, 0]), np.zeros(6), np.zeros(6))
         c.compute(np.zeros(n), np.zeros(n), tgt)

@@ -24,6 +24,7 @@ import numpy as np
 from controllers.adaptation import AdaptationLaw, Estimator
 from controllers.chain import Chain
 from controllers.clik import CLIK, CLIKResult, gain_matrix
+from controllers.errors import NUMERICAL_ERRORS, ControllerDivergence, estimate_failure
 from controllers.recursion import RecursionResult, vdc_recursion
 from controllers.rigid_body import check_physically_consistent, spatial_mass_matrix
 from controllers.trajectory import CartesianTarget
@@ -36,8 +37,20 @@ class VDCDiagnostics:
     min_eig_L: np.ndarray  # (n,) λ_min(L̂_i) of the link estimates (> 0: physically consistent)
     motor_inertia: np.ndarray  # (n,) Î_m
     kappa: np.ndarray  # (n,) the NAL's dimensionless step c·max|d| of each link (0 for other laws)
+    saturated: np.ndarray  # (n,) bool: |τ + torque_offset| > torque limit (all False without limits)
+    adapted: bool  # False when the law froze this step's update (``freeze_when_saturated``)
     recursion: RecursionResult
     clik: CLIKResult | None
+
+
+def check_torque_limits(chain: Chain, torque_limits: np.ndarray | None) -> np.ndarray | None:
+    """None, or ``torque_limits`` as n positive numbers (N·m) — the clip the controller's torque meets."""
+    if torque_limits is None:
+        return None
+    lim = np.asarray(torque_limits, dtype=float)
+    if lim.shape != (chain.n,) or not np.all(lim > 0.0) or np.any(np.isnan(lim)):
+        raise ValueError(f"torque_limits must be None or {chain.n} positive numbers (N·m), got {torque_limits}")
+    return lim.copy()
 
 
 def check_vdc_arguments(
@@ -86,14 +99,12 @@ class TuningCount:
     def n_gains(self) -> int:
         """Control gains (ξ 6 + K_B 6 per link + k_a per joint, diagonal entries) + adaptation gains."""
         n = self.chain.n
-        n_motor_gain = (1 if self.law.n_gains(1) == 1 else n) if self.adapt_motors and self.law.n_gains(1) else 0
-        return 6 + 6 * n + n + self.law.n_gains(n) + n_motor_gain
+        return 6 + 6 * n + n + self.law.n_gains(n) + (self.law.n_motor_gains(n) if self.adapt_motors else 0)
 
     @property
     def n_bounds(self) -> int:
         n = self.chain.n
-        n_motor = 2 * n if self.adapt_motors and self.law.n_bounds(1) else 0
-        return self.law.n_bounds(n) + n_motor
+        return self.law.n_bounds(n) + (self.law.n_motor_bounds(n) if self.adapt_motors else 0)
 
 
 class VDCController(TuningCount):
@@ -102,6 +113,12 @@ class VDCController(TuningCount):
 
     ``phi0`` (n, 10): initial link estimates (must be physically consistent); ``motor_inertia0`` (n,).
     ``adapt_motors``: whether the motor inertias are adapted too (eq. 48) or kept at ``motor_inertia0``.
+    ``torque_limits`` (n,): the clip the torque meets downstream (the actuators' limits); with it, ``last.saturated``
+    says which joints were clipped, and a law with ``freeze_when_saturated`` skips the update of such a step.
+    ``compute(..., torque_offset=)`` is a torque added after this controller (an RL residual), counted in the clip.
+
+    A numerical failure of the adaptation (an overflow, a failed eigendecomposition) raises
+    ``ControllerDivergence`` naming the link; ``estimate_failure()`` says whether the estimates are still valid.
     """
 
     def __init__(
@@ -116,9 +133,11 @@ class VDCController(TuningCount):
         dt: float = 1e-3,
         clik: CLIK | None = None,
         adapt_motors: bool = True,
+        torque_limits: np.ndarray | None = None,
     ) -> None:
         phi0, m0, self.K_B, ka, dt = check_vdc_arguments(chain, phi0, motor_inertia0, K_B, k_a, dt)
         n = chain.n
+        self.torque_limits = check_torque_limits(chain, torque_limits)
         self.k_a = ka
         self.chain = chain
         self.law = law
@@ -148,31 +167,70 @@ class VDCController(TuningCount):
         return np.array([float(est.phi[0]) for est in self.motors])
 
     # -- control -------------------------------------------------------------------------------------
-    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray:
+    @property
+    def min_eig_L(self) -> float:
+        """λ_min over the links of the current L̂ (> 0: physically consistent); of the initial estimates before
+        the first step."""
+        if self.last is not None:
+            return float(np.min(self.last.min_eig_L))
+        return float(min(est.min_eig for est in self.bodies))
+
+    def estimate_failure(self) -> str | None:
+        """None while every estimate is valid, else what is broken (link, quantity, value)."""
+        if self.last is None:
+            return None
+        return estimate_failure(self.chain.joint_names, self.last.min_eig_L, self.phi_hat, self.last.motor_inertia)
+
+    def compute(
+        self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget, torque_offset: np.ndarray | None = None
+    ) -> np.ndarray:
         """Task-space control: CLIK then VDC. Returns the joint torques (n,) and adapts."""
         q = self.chain.check_q(q, "q")
         qd = self.chain.check_q(qd, "qd")
         ck = self.clik.compute(q, qd, target)
-        return self._step(q, qd, ck.qd_r, ck.qdd_r, ck)
+        return self._step(q, qd, ck.qd_r, ck.qdd_r, ck, torque_offset)
 
-    def compute_joint(self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray) -> np.ndarray:
+    def compute_joint(
+        self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray,
+        torque_offset: np.ndarray | None = None,
+    ) -> np.ndarray:  # fmt: skip
         """Joint-space control with given required velocities/accelerations (e.g. q̇_r = q̇_d + λ(q_d − q))."""
         c = self.chain
-        return self._step(c.check_q(q), c.check_q(qd, "qd"), c.check_q(qd_r, "qd_r"), c.check_q(qdd_r, "qdd_r"), None)
+        q, qd, qd_r, qdd_r = c.check_q(q), c.check_q(qd, "qd"), c.check_q(qd_r, "qd_r"), c.check_q(qdd_r, "qdd_r")
+        return self._step(q, qd, qd_r, qdd_r, None, torque_offset)
 
-    def _step(self, q, qd, qd_r, qdd_r, ck: CLIKResult | None) -> np.ndarray:
+    def _saturated(self, tau: np.ndarray, torque_offset: np.ndarray | None) -> np.ndarray:
+        if self.torque_limits is None:
+            return np.zeros(self.chain.n, dtype=bool)
+        total = tau if torque_offset is None else tau + self.chain.check_q(torque_offset, "torque_offset")
+        return np.abs(total) > self.torque_limits
+
+    def _step(self, q, qd, qd_r, qdd_r, ck: CLIKResult | None, torque_offset: np.ndarray | None) -> np.ndarray:
         rec = vdc_recursion(
             self.chain, q, qd, qd_r, qdd_r, self.phi_hat, self.motor_inertia_hat, self.K_B, self.k_a
         )
-        for i, est in enumerate(self.bodies):
-            est.update(rec.s[i], self.dt)
-        if self.adapt_motors:
-            for i, est in enumerate(self.motors):
-                est.update(rec.s_motor[i : i + 1], self.dt)
+        saturated = self._saturated(rec.tau, torque_offset)
+        adapt = not (self.law.freeze_when_saturated and bool(np.any(saturated)))
+        if adapt:
+            names = self.chain.joint_names
+            estimators = [(f"link {i + 1} ({names[i]})", est, rec.s[i]) for i, est in enumerate(self.bodies)]
+            if self.adapt_motors:
+                estimators += [(f"motor {i + 1} ({names[i]})", est, rec.s_motor[i : i + 1])
+                               for i, est in enumerate(self.motors)]  # fmt: skip
+            for label, est, s in estimators:
+                try:
+                    est.update(s, self.dt)
+                except NUMERICAL_ERRORS as exc:
+                    raise ControllerDivergence(f"{label} estimate: {exc}") from exc
+        else:
+            for est in self.bodies + self.motors:
+                est.kappa = 0.0
         self.last = VDCDiagnostics(
             min_eig_L=np.array([est.min_eig for est in self.bodies]),
             motor_inertia=self.motor_inertia_hat,
             kappa=np.array([est.kappa for est in self.bodies]),
+            saturated=saturated,
+            adapted=adapt,
             recursion=rec,
             clik=ck,
         )

@@ -18,18 +18,40 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
-from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
+from controllers.adaptation import DEFAULT_BOX_RATIO
 from controllers.baselines import ComputedTorqueController, PDGravityController
 from controllers.chain import Chain
 from controllers.clik import CLIK
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
+from controllers.registry import BACKENDS, make_law, make_vdc
 from controllers.trajectory import CartesianTarget
 from exo_gym.human import SEGMENT_BODIES
-from exo_gym.model import HANDLE_SITE
+from exo_gym.model import HANDLE_SITE, arm_info
 from exo_gym.observation import OBS_LAYOUT
 
-CONTROLLER_NAMES = ("vdc-nal", "vdc-projection", "vdc-fixed", "computed-torque", "pd-gravity")
-"""The controllers the baseline evaluation compares, in table order."""
+VDC_LAWS: dict[str, str] = {
+    "vdc-nal": "nal",
+    "vdc-nal-robust": "nal-robust",
+    "vdc-projection": "projection",
+    "vdc-fixed": "fixed",
+}
+"""VDC controller name → adaptation law name (``controllers.registry.LAWS``)."""
+
+BASELINES: dict[str, type] = {"computed-torque": ComputedTorqueController, "pd-gravity": PDGravityController}
+"""Non-VDC controller name → class (nominal parameters, no adaptation)."""
+
+CONTROLLER_NAMES = (*VDC_LAWS, *BASELINES)
+"""Every controller ``make_controller`` builds, in the baseline table's order."""
+
+ADAPTIVE = ("vdc-nal", "vdc-nal-robust", "vdc-projection")
+"""The controllers whose estimates adapt at their sample time (unsafe at a coarse control rate)."""
+
+
+def check_controller_name(name: str) -> str:
+    """``name`` if it is one of ``CONTROLLER_NAMES``, else a ValueError listing them."""
+    if name not in CONTROLLER_NAMES:
+        raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
+    return name
 
 PAPER_GAINS: dict[str, float] = {"xi": 25.0, "K_B": 1.2, "k_a": 0.1, "gamma": 10.0, "gamma_a": 10.0}
 """The paper's exoskeleton gains (Sec. V): ξ = 25 I₆, K_Bi = 1.2, k_ai = 0.1, γ = γ_a = 10."""
@@ -41,9 +63,18 @@ class TaskSpaceController(Protocol):
     n_gains: int
     n_bounds: int
 
+    @property
+    def min_eig_L(self) -> float:
+        """λ_min over the links of the current pseudo-inertia estimates (> 0: physically consistent)."""
+
     def reset(self) -> None: ...
 
-    def compute(self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget) -> np.ndarray: ...
+    def compute(
+        self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget, torque_offset: np.ndarray | None = None
+    ) -> np.ndarray: ...
+
+    def estimate_failure(self) -> str | None:
+        """None while the estimates are valid, else what is broken (which estimate, which link, the value)."""
 
 
 def nominal_parameters(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
@@ -62,42 +93,41 @@ def make_controller(
     model: mujoco.MjModel,
     *,
     dt: float | None = None,
-    backend: str = "fast",
+    backend: str = "auto",
     xi: float = PAPER_GAINS["xi"],
     K_B: float = PAPER_GAINS["K_B"],
     k_a: float = PAPER_GAINS["k_a"],
     gamma: float = PAPER_GAINS["gamma"],
     gamma_a: float = PAPER_GAINS["gamma_a"],
     projection_rho: float = 0.1,
+    rho: float = DEFAULT_BOX_RATIO,
     chain: Chain | None = None,
+    torque_limits: np.ndarray | None = None,
 ) -> TaskSpaceController:
     """Build one of ``CONTROLLER_NAMES`` for the arm in ``model`` with nominal parameters and the paper's gains.
 
-    ``backend``: "fast" (numba kernel) or "reference" (readable numpy); both give the same torques to round-off
-    (tests/test_fast_vdc.py, tests/test_controllers.py).
+    ``backend``: "auto" (the numba kernel where it implements the law, else numpy), "fast" or "reference"; both
+    give the same torques to round-off (tests/test_fast_vdc.py, tests/test_controllers.py). ``rho``: the box
+    ratio of "vdc-nal-robust". ``torque_limits`` (default: the model's actuator limits) is the clip the torque
+    meets, which the robust law's saturation-aware adaptation needs.
     """
-    if name not in CONTROLLER_NAMES:
-        raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
-    if backend not in ("fast", "reference"):
-        raise ValueError(f"backend must be 'fast' or 'reference', got {backend!r}")
+    check_controller_name(name)
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     chain = chain if chain is not None else chain_from_mujoco(model, HANDLE_SITE)
     phi0, m0 = nominal_parameters(model)
     dt = float(model.opt.timestep) if dt is None else float(dt)
     clik = CLIK(chain, xi=xi)
-    if name == "pd-gravity":
-        return PDGravityController(chain, phi0, m0, dt=dt, clik=clik, backend=backend)
-    if name == "computed-torque":
-        return ComputedTorqueController(chain, phi0, m0, dt=dt, clik=clik, backend=backend)
-    law = {
-        "vdc-nal": lambda: NaturalAdaptationLaw(gamma, gamma_a),
-        "vdc-projection": lambda: ProjectionLaw(projection_rho),
-        "vdc-fixed": FixedLaw,
-    }[name]()
-    if backend == "fast":
-        from controllers.fast import FastVDCController as cls
-    else:
-        from controllers.vdc import VDCController as cls
-    return cls(chain, phi0, m0, law, K_B=K_B, k_a=k_a, dt=dt, clik=clik, adapt_motors=name != "vdc-fixed")
+    if name in BASELINES:
+        return BASELINES[name](chain, phi0, m0, dt=dt, clik=clik, backend="reference" if backend == "reference"
+                               else "fast")  # fmt: skip
+    law_name = VDC_LAWS[name]
+    nal = {"gamma": gamma, "gamma_a": gamma_a}
+    gains = {"nal": nal, "nal-robust": {**nal, "rho": rho}, "projection": {"rho": projection_rho}}.get(law_name, {})
+    if torque_limits is None:
+        torque_limits = arm_info(model).torque_limits
+    return make_vdc(chain, phi0, m0, make_law(law_name, **gains), backend=backend, K_B=K_B, k_a=k_a, dt=dt,
+                    clik=clik, adapt_motors=name != "vdc-fixed", torque_limits=torque_limits)  # fmt: skip
 
 
 def target_from_observation(obs: np.ndarray) -> CartesianTarget:
@@ -107,35 +137,46 @@ def target_from_observation(obs: np.ndarray) -> CartesianTarget:
     return CartesianTarget(obs[L.target_pos], quat / np.linalg.norm(quat), obs[L.target_twist], obs[L.target_accel])
 
 
-def min_eig_L(controller: Any) -> float:
-    """Smallest eigenvalue of the controller's link pseudo-inertia estimates (constant for fixed parameters)."""
-    last = getattr(controller, "last", None)
-    eig = getattr(last, "min_eig_L", None) if last is not None else None  # computed on access by the fast backend
-    if eig is not None:
-        return float(np.min(eig))
-    value = getattr(controller, "min_eig_L", None)
-    return float(value) if value is not None and not callable(value) else float("nan")
-
-
-def torque_from_observation(controller: TaskSpaceController, observation: np.ndarray) -> np.ndarray:
-    """One control step of ``controller`` on a (39,) observation: joint torques in N·m."""
+def torque_from_observation(
+    controller: TaskSpaceController, observation: np.ndarray, torque_offset: np.ndarray | None = None
+) -> np.ndarray:
+    """One control step of ``controller`` on a (39,) observation: joint torques in N·m. ``torque_offset``: a
+    torque added after the controller (the residual), which the controller counts in the clip."""
     obs = np.asarray(observation, dtype=np.float64)
     if obs.shape != (OBS_LAYOUT.size,):
         raise ValueError(f"observation must have shape ({OBS_LAYOUT.size},), got {obs.shape}")
-    return controller.compute(obs[OBS_LAYOUT.qpos], obs[OBS_LAYOUT.qvel], target_from_observation(obs))
+    return controller.compute(
+        obs[OBS_LAYOUT.qpos], obs[OBS_LAYOUT.qvel], target_from_observation(obs), torque_offset=torque_offset
+    )
 
 
 class ControllerAdapter:
     """A controller as the env's low-level layer (``LowLevelController``): torque(observation) in N·m."""
 
-    def __init__(self, controller: TaskSpaceController) -> None:
+    def __init__(self, controller: TaskSpaceController, allow_inconsistent: bool = False) -> None:
         self.controller = controller
+        self.allow_inconsistent = bool(allow_inconsistent)
 
     def reset(self) -> None:
         self.controller.reset()
 
-    def torque(self, observation: np.ndarray) -> np.ndarray:
-        return torque_from_observation(self.controller, observation)
+    def torque(self, observation: np.ndarray, action_torque: np.ndarray | None = None) -> np.ndarray:
+        return torque_from_observation(self.controller, observation, action_torque)
+
+    def failure(self) -> str | None:
+        """What is broken in the controller's estimates, or None (see ``LowLevelController.failure``). With
+        ``allow_inconsistent`` (the projection law, which does not keep L̂ ≻ 0) only non-finite estimates count."""
+        if not self.allow_inconsistent:
+            return self.controller.estimate_failure()
+        c = self.controller
+        phi, im = np.asarray(c.phi_hat), np.asarray(c.motor_inertia_hat)
+        if np.all(np.isfinite(phi)) and np.all(np.isfinite(im)) and np.all(im > 0.0):
+            return None
+        return c.estimate_failure() or "an estimate is not finite"
+
+    @property
+    def min_eig_L(self) -> float:
+        return float(self.controller.min_eig_L)
 
 
 class ControllerPolicy:
@@ -148,6 +189,9 @@ class ControllerPolicy:
     says otherwise (float64 keeps the torque exact to round-off). The controllers assume that their sample
     time ``dt`` elapses between calls: ``from_env`` sets it to the env's step (frame_skip × timestep); run them
     at the physics rate (``frame_skip=1``, the paper's 1 ms) — at frame_skip=10 the torque is held for 10 ms.
+    ``from_env`` refuses an adaptive controller on an env whose step is longer than its physics step (the NAL
+    steps κ = (dt/γ)·max|d| grow ≫ 0.1 at the paper's γ and the estimates run away), unless
+    ``allow_coarse_adaptation=True``; ExoArmResidual-v0 runs the same controllers inside at the physics rate.
     """
 
     def __init__(
@@ -161,10 +205,25 @@ class ControllerPolicy:
         self.controllers: list[TaskSpaceController] = []
 
     @classmethod
-    def from_env(cls, env: Any, name: str = "vdc-nal", dtype: Any = np.float32, **kwargs: Any) -> ControllerPolicy:
+    def from_env(
+        cls, env: Any, name: str = "vdc-nal", dtype: Any = np.float32, allow_coarse_adaptation: bool = False,
+        **kwargs: Any,
+    ) -> ControllerPolicy:  # fmt: skip
         """Policy for ``env`` (a Gymnasium ExoArm env, wrapped or not) driven by controller ``name``."""
+        check_controller_name(name)
         base = env.unwrapped
         kwargs.setdefault("dt", base.dt)  # one control step per env step: frame_skip × timestep
+        physics_dt = float(base.model.opt.timestep)
+        if name in ADAPTIVE and kwargs["dt"] > 1.5 * physics_dt and not allow_coarse_adaptation:
+            raise ValueError(
+                f"{name} adapts once per env step, here every {kwargs['dt'] * 1e3:g} ms (frame_skip="
+                f"{getattr(base, 'frame_skip', '?')}); at the paper's gains its adaptation steps are far too large "
+                "and the estimates run away. Use gym.make('ExoArm-v0', frame_skip=1, max_episode_steps=10_000) "
+                "(the paper's 1 kHz), or ExoArmResidual-v0 (the controller runs inside at every physics step), or "
+                "a non-adaptive controller (vdc-fixed, pd-gravity, computed-torque); "
+                "allow_coarse_adaptation=True overrides this check."
+            )
+        make_controller(name, base.model, **kwargs)  # bad gains or backend raise here, not at the first predict
         return cls(lambda: make_controller(name, base.model, **kwargs), base.torque_limits, dtype)
 
     def reset(self) -> None:

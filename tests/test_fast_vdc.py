@@ -15,8 +15,9 @@ import pytest
 
 from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
 from controllers.chain import forward_kinematics
-from controllers.fast import FastVDCController, make_vdc_controller
+from controllers.fast import FastVDCController
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
+from controllers.registry import make_vdc as make_vdc_controller
 from controllers.rotations import quat_from_mat
 from controllers.trajectory import PoseTrajectory
 from controllers.vdc import VDCController

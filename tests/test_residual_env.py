@@ -12,12 +12,13 @@ from exo_gym.control import ControllerPolicy
 SHORT = {"episode_duration": 0.3}
 
 
-def test_zero_residual_is_vdc_nal_alone() -> None:
-    """300 substeps: the residual env with a zero action and ExoArm-v0 driven at 1 kHz by the VDC-NAL policy
-    (float64 actions) follow the same trajectory to round-off, human intent force included."""
-    res = gym.make("ExoArmResidual-v0", **SHORT).unwrapped
+@pytest.mark.parametrize("controller", ["vdc-nal", "vdc-nal-robust"])
+def test_zero_residual_is_the_controller_alone(controller: str) -> None:
+    """300 substeps: the residual env with a zero action and ExoArm-v0 driven at 1 kHz by the same controller as a
+    policy (float64 actions) follow the same trajectory to round-off, human intent force included."""
+    res = gym.make("ExoArmResidual-v0", controller=controller, **SHORT).unwrapped
     raw = gym.make("ExoArm-v0", frame_skip=1, max_episode_steps=10_000, **SHORT).unwrapped
-    policy = ControllerPolicy.from_env(raw, "vdc-nal", dtype=np.float64)
+    policy = ControllerPolicy.from_env(raw, controller, dtype=np.float64)
     obs_r, _ = res.reset(seed=3)
     obs_p, _ = raw.reset(seed=3)
     np.testing.assert_array_equal(obs_r, obs_p)
@@ -61,7 +62,7 @@ def test_bad_actions_and_kwargs() -> None:
         env.step(np.array([0, 0, np.nan, 0, 0, 0, 0], dtype=np.float32))
     with pytest.raises(ValueError, match="residual_scale"):
         gym.make("ExoArmResidual-v0", residual_scale=0.0)
-    with pytest.raises(ValueError, match="controller must be one of"):
+    with pytest.raises(ValueError, match="unknown controller .lqr.; choose one of"):
         gym.make("ExoArmResidual-v0", controller="lqr")
     with pytest.raises(ValueError, match="builds its own"):
         gym.make("ExoArmResidual-v0", low_level_controller=object())

@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.spaces import Box
 
-from exo_gym.control import CONTROLLER_NAMES, ControllerAdapter, make_controller, min_eig_L
+from exo_gym.control import ControllerAdapter, check_controller_name, make_controller
 from exo_gym.envs.exo_arm_v0 import ExoArmEnv
 from exo_gym.observation import OBS_LAYOUT
 
@@ -21,7 +21,12 @@ class ExoArmResidualEnv(ExoArmEnv):
     K_Bi = 1.2, k_ai = 0.1, γ = γ_a = 10) runs at every physics substep (1 kHz) and tracks the task's pose
     trajectory on its own; the agent acts at 100 Hz (``frame_skip=10``) and adds a *residual torque*. The
     VDC's parameter estimates persist across substeps and agent steps and are reset with the episode.
-    With a zero action the env is exactly VDC-NAL alone (tested to round-off).
+    With a zero action the env is exactly the low-level controller alone (tested to round-off).
+
+    The default law is the robust NAL (``controller="vdc-nal-robust"``, ``controllers.adaptation.
+    RobustNaturalAdaptationLaw``): the paper's law kept in a geodesic box around the nominal parameters and
+    frozen while a torque is clipped, so an exploring agent or a person who resists cannot make the estimates
+    run away. ``controller="vdc-nal"`` is the paper's law exactly.
 
     ## Action Space
     ``Box(-1, 1, (7,), float32)``: the residual torque is ``a × residual_scale × torque_limit`` (default
@@ -38,7 +43,10 @@ class ExoArmResidualEnv(ExoArmEnv):
 
     ## Rewards, Episode End, Starting State
     As ExoArm-v0. ``info`` adds ``vdc_torque`` (N·m), ``residual_torque`` (N·m) and ``min_eig_L`` (the
-    smallest eigenvalue of the VDC's link pseudo-inertia estimates, > 0: physically consistent).
+    smallest eigenvalue of the VDC's link pseudo-inertia estimates, > 0: physically consistent). A numerical
+    failure of the controller ends the episode (``terminated=True``, ``info["unstable"]``, ``info["failure"]``
+    naming the estimate, the link and the value); a step that is not terminal always has ``min_eig_L > 0``
+    (unless ``allow_inconsistent_estimates=True``, for the projection law, which does not keep L̂ ≻ 0).
 
     ## Arguments
     All of ExoArm-v0's, plus:
@@ -46,10 +54,11 @@ class ExoArmResidualEnv(ExoArmEnv):
     | Parameter            | Type  | Default     | Description                                                  |
     |----------------------|-------|-------------|--------------------------------------------------------------|
     | `residual_scale`     | float | `0.1`       | residual torque as a fraction of the torque limits, (0, 1]   |
-    | `controller`         | str   | `"vdc-nal"` | the low-level controller (any of ``CONTROLLER_NAMES``)       |
-    | `controller_backend` | str   | `"fast"`    | "fast" (numba) or "reference" (numpy)                        |
+    | `controller`         | str   | `"vdc-nal-robust"` | the low-level controller (any of ``CONTROLLER_NAMES``) |
+    | `controller_backend` | str   | `"auto"`    | "auto", "fast" (numba) or "reference" (numpy)                |
     | `controller_kwargs`  | dict  | `None`      | gains for ``exo_gym.control.make_controller``                |
     | `observe_vdc_torque` | bool  | `False`     | append the normalised VDC torque to the observation          |
+    | `allow_inconsistent_estimates` | bool | `False` | do not end the episode when λ_min(L̂) ≤ 0 (projection law) |
 
     ## Version History
     * v0: Initial release.
@@ -59,25 +68,32 @@ class ExoArmResidualEnv(ExoArmEnv):
         self,
         residual_scale: float = 0.1,
         frame_skip: int = 10,
-        controller: str = "vdc-nal",
-        controller_backend: str = "fast",
+        controller: str = "vdc-nal-robust",
+        controller_backend: str = "auto",
         controller_kwargs: dict[str, Any] | None = None,
         observe_vdc_torque: bool = False,
+        allow_inconsistent_estimates: bool = False,
         **kwargs: Any,
     ) -> None:
-        if controller not in CONTROLLER_NAMES:
-            raise ValueError(f"controller must be one of {CONTROLLER_NAMES}, got {controller!r}")
+        check_controller_name(controller)
         if "low_level_controller" in kwargs:
             raise ValueError("ExoArmResidual-v0 builds its own low-level controller; use controller=… instead")
         super().__init__(frame_skip=frame_skip, residual_scale=residual_scale, **kwargs)
         utils.EzPickle.__init__(
             self, residual_scale, frame_skip, controller, controller_backend, controller_kwargs,
-            observe_vdc_torque, **kwargs,
+            observe_vdc_torque, allow_inconsistent_estimates, **kwargs,
         )  # fmt: skip
-        self.controller = make_controller(
-            controller, self.model, backend=controller_backend, **(controller_kwargs or {})
-        )
-        self.low_level_controller = ControllerAdapter(self.controller)
+        try:
+            self.controller = make_controller(
+                controller, self.model, backend=controller_backend, **(controller_kwargs or {})
+            )
+        except TypeError as exc:
+            kw = sorted(controller_kwargs or {})
+            raise ValueError(f"invalid controller_kwargs {kw} for {controller}: {exc}") from exc
+        self.controller_name = controller
+        self.allow_inconsistent_estimates = bool(allow_inconsistent_estimates)
+        self.low_level_controller = ControllerAdapter(self.controller, self.allow_inconsistent_estimates)
+        self._ll_takes_action = True
         self.observe_vdc_torque = bool(observe_vdc_torque)
         if self.observe_vdc_torque:
             size = OBS_LAYOUT.size + self.model.nu
@@ -94,5 +110,18 @@ class ExoArmResidualEnv(ExoArmEnv):
         obs, reward, terminated, truncated, info = super().step(action)
         info["vdc_torque"] = info["low_level_torque"]
         info["residual_torque"] = info["action_torque"]
-        info["min_eig_L"] = min_eig_L(self.controller)
+        lam = float(self.controller.min_eig_L)
+        info["min_eig_L"] = lam
+        if not terminated and not lam > 0.0 and not self.allow_inconsistent_estimates:
+            # the estimates stopped being physically consistent (for the paper's law: at round-off): end here
+            self._diverged = True
+            per_link = np.asarray(self.controller.last.min_eig_L)
+            i = int(np.nanargmin(per_link)) if np.any(np.isfinite(per_link)) else 0
+            self._failure = (
+                f"low-level controller: link {i + 1} ({self.controller.chain.joint_names[i]}) pseudo-inertia "
+                f"estimate left the positive-definite cone: λ_min(L̂) = {lam:.3g} (mass estimate "
+                f"{self.controller.phi_hat[i, 0]:.3g} kg)"
+            )
+            terminated, truncated = True, False
+            info["unstable"], info["failure"] = True, self._failure
         return obs, reward, terminated, truncated, info

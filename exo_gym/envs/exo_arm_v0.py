@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Any
 
@@ -11,6 +12,7 @@ from gymnasium import utils
 from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 
+from controllers.errors import NUMERICAL_ERRORS
 from controllers.rotations import orientation_error, quat_from_mat
 from exo_gym.human import HUMAN_MODES, Human, HumanConfig
 from exo_gym.low_level import LowLevelController
@@ -30,6 +32,17 @@ _BAD_WARNINGS = (
     int(mujoco.mjtWarning.mjWARN_BADQVEL),
     int(mujoco.mjtWarning.mjWARN_BADQACC),
 )
+_BAD_WARNING_NAMES = ("BADQPOS", "BADQVEL", "BADQACC")
+
+
+def _accepts_action_torque(controller: Any) -> bool:
+    """Whether ``controller.torque`` takes the action torque as a second argument."""
+    try:
+        params = inspect.signature(controller.torque).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    positional = [p for p in params if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    return len(positional) >= 2 or any(p.kind == p.VAR_POSITIONAL for p in params)
 
 
 class ExoArmEnv(MujocoEnv, utils.EzPickle):
@@ -88,7 +101,9 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
     between desired and actual orientation, rad), ``is_success`` (both errors below the success thresholds),
     ``unstable``, ``human_wrench`` ([f; n] in the world frame about the handle point, N and N·m, of the last
     substep), ``torque`` (total joint torque applied in the last substep, N·m), ``low_level_torque``,
-    ``action_torque``, ``time`` (s). ``reset`` returns ``info["human"]`` (a summary of the drawn person) and
+    ``action_torque``, ``time`` (s), ``saturated`` ((7,) bool: the joints whose total torque was clipped to
+    its limit in the last substep), ``saturated_substeps`` (how many substeps of this step had a joint at its
+    limit), and on a terminal step ``failure`` (the cause). ``reset`` returns ``info["human"]`` (a summary of the drawn person) and
     ``info["task"]``; the full draws are ``env.unwrapped.human.params`` and ``env.unwrapped.task.trajectory``.
 
     ## Starting State
@@ -99,8 +114,11 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
     ## Episode End
     ### Termination
     When the simulation diverges (NaN/inf in qpos, qvel or qacc, a joint speed above ``max_joint_velocity``,
-    or a MuJoCo BADQPOS/BADQVEL/BADQACC warning): the step stops, ``terminated=True``,
-    ``info["unstable"]=True`` and the last good (finite) observation is returned; call ``reset()``.
+    or a MuJoCo BADQPOS/BADQVEL/BADQACC warning) or the low-level controller fails numerically (an exception
+    such as FloatingPointError/OverflowError/LinAlgError, a non-finite torque, or its ``failure()`` reports a
+    broken estimate): the step stops, ``terminated=True``, ``info["unstable"]=True``, ``info["failure"]``
+    names the cause, and the last good (finite) observation is returned; call ``reset()``. ``step`` never
+    raises for numerical reasons; only bad input (a wrong action shape, NaN actions) raises ``ValueError``.
     ### Truncation
     The env truncates itself (``truncated=True``) when the simulated time reaches ``episode_duration``
     (10 s). ``ExoArm-v0`` is registered with ``max_episode_steps=1000`` = 10 s / (10 × 0.001 s); if you change
@@ -199,6 +217,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
             and callable(getattr(low_level_controller, "reset", None))
         ):
             raise ValueError("low_level_controller must have reset() and torque(observation) -> (7,) N·m")
+        self._ll_takes_action = low_level_controller is not None and _accepts_action_torque(low_level_controller)
         try:
             human_config = HumanConfig(**(human_options or {}))
             task_config = TaskConfig(episode_duration=float(episode_duration), **(task_options or {}))
@@ -265,6 +284,8 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
         self._human_wrench = np.zeros(6)
         self._torque = np.zeros(7)
         self._ll_torque = np.zeros(7)
+        self._saturated = np.zeros(7, dtype=bool)
+        self._saturated_substeps = 0
 
     # ------------------------------------------------------------------------------------------------
     def _set_action_space(self) -> Box:
@@ -303,49 +324,89 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
     def _get_obs(self) -> np.ndarray:
         return self._obs_from(*self.handle_pose())
 
-    def _state_ok(self) -> bool:
+    def _state_failure(self) -> str:
+        """"" while the state is finite and the joint speeds are below ``max_joint_velocity``, else what is wrong."""
         d = self.data
         # A sum is NaN/inf iff some entry is (inf - inf = NaN); one reduction per array is cheap.
         total = float(d.qpos.sum()) + float(d.qacc.sum())
         vmax = float(np.abs(d.qvel).max())
-        return math.isfinite(total) and math.isfinite(vmax) and vmax <= self._max_joint_velocity
+        if math.isfinite(total) and math.isfinite(vmax) and vmax <= self._max_joint_velocity:
+            return ""
+        for name, arr in (("qpos", d.qpos), ("qvel", d.qvel), ("qacc", d.qacc)):
+            bad = np.flatnonzero(~np.isfinite(arr))
+            if bad.size:
+                return f"simulation diverged: non-finite {name} at joints {(bad + 1).tolist()}"
+        j = int(np.argmax(np.abs(d.qvel)))
+        return (f"simulation diverged: joint {j + 1} speed {d.qvel[j]:.3g} rad/s exceeds max_joint_velocity "
+                f"{self._max_joint_velocity:g}")  # fmt: skip
 
-    def _warning_count(self) -> int:
+    def _warning_counts(self) -> tuple[int, int, int]:
         w = self.data.warning
-        return w[_BAD_WARNINGS[0]].number + w[_BAD_WARNINGS[1]].number + w[_BAD_WARNINGS[2]].number
+        return w[_BAD_WARNINGS[0]].number, w[_BAD_WARNINGS[1]].number, w[_BAD_WARNINGS[2]].number
+
+    def _low_level_torque(self, pos: np.ndarray, quat: np.ndarray, action_torque: np.ndarray) -> np.ndarray | None:
+        """The low-level controller's torque for the current state, or None after recording why it failed."""
+        ctl = self.low_level_controller
+        obs = self._obs_from(pos, quat)
+        try:
+            ll = ctl.torque(obs, action_torque) if self._ll_takes_action else ctl.torque(obs)
+            ll = np.asarray(ll, dtype=np.float64)
+        except NUMERICAL_ERRORS as exc:  # the controller itself diverged
+            self._failure = f"low-level controller: {type(exc).__name__}: {exc}"
+            return None
+        if ll.shape != (self.model.nu,):
+            raise ValueError(f"low_level_controller.torque must return shape ({self.model.nu},), got {ll.shape}")
+        failure = getattr(ctl, "failure", None)
+        broken = failure() if callable(failure) else None
+        if broken:
+            self._failure = f"low-level controller: {broken}"
+            return None
+        bad = np.flatnonzero(~np.isfinite(ll))
+        if bad.size:
+            self._failure = (f"low-level controller returned a non-finite torque at joints {(bad + 1).tolist()}: "
+                             f"{ll[bad].tolist()}")  # fmt: skip
+            return None
+        return ll
 
     def _substep(self, action_torque: np.ndarray) -> bool:
         """One physics step. Kinematics of the current state are up to date on entry and on exit."""
         m, d = self.model, self.data
         if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):
+            self._failure = self._failure or self._state_failure()
             return False
         pos, quat = self.handle_pose()
         if self.low_level_controller is not None:
-            try:
-                ll = np.asarray(self.low_level_controller.torque(self._obs_from(pos, quat)), dtype=np.float64)
-            except (FloatingPointError, np.linalg.LinAlgError) as exc:  # the controller itself diverged
-                self._failure = f"low-level controller: {type(exc).__name__}: {exc}"
-                return False
-            if ll.shape != (m.nu,):
-                raise ValueError(f"low_level_controller.torque must return shape ({m.nu},), got {ll.shape}")
-            if not np.all(np.isfinite(ll)):
+            ll = self._low_level_torque(pos, quat, action_torque)
+            if ll is None:
                 return False
         else:
             ll = self._zero7
-        total = np.clip(ll + action_torque, -self.torque_limits, self.torque_limits)
+        wanted = ll + action_torque
+        total = np.clip(wanted, -self.torque_limits, self.torque_limits)
+        self._saturated = total != wanted
+        self._saturated_substeps += bool(self._saturated.any())
         d.ctrl[:] = total
         wrench = self.human.wrench(self.time, pos, quat, self.handle_twist())
         d.qfrc_applied[:] = 0.0
         if self.human.mode == "intent":
             mujoco.mj_applyFT(m, d, wrench[:3], wrench[3:], pos, self._site_body, d.qfrc_applied)
         self._ll_torque, self._torque, self._human_wrench = ll, total, wrench
-        warnings_before = self._warning_count()
+        warnings_before = self._warning_counts()
         mujoco.mj_step2(m, d)
         self._nsub += 1
-        if not self._state_ok():
+        if failure := self._state_failure():
+            self._failure = failure
             return False
         mujoco.mj_step1(m, d)
-        return self._warning_count() == warnings_before and self._state_ok()
+        after = self._warning_counts()
+        if after != warnings_before:
+            names = [n for n, a, b in zip(_BAD_WARNING_NAMES, after, warnings_before, strict=True) if a != b]
+            self._failure = f"simulation diverged: MuJoCo warning {', '.join(names)}"
+            return False
+        if failure := self._state_failure():
+            self._failure = failure
+            return False
+        return True
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64)
@@ -356,6 +417,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
             raise ValueError(f"action has non-finite entries at indices {bad.tolist()}: {a[bad].tolist()}")
         a = np.clip(a, -1.0, 1.0)
         stable = not self._diverged
+        self._saturated_substeps = 0
         if stable:
             action_torque = a * self._action_scale
             for _ in range(self.frame_skip):
@@ -371,7 +433,7 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
         reward, info = self._reward(obs, a)
         info["unstable"] = not stable
         if not stable:
-            info["failure"] = self._failure or "simulation diverged (NaN/inf state, joint speed or MuJoCo warning)"
+            info["failure"] = self._failure or "the episode already ended unstable; call reset()"
         terminated = not stable
         truncated = stable and self._nsub >= self._n_episode_substeps
         if self.render_mode == "human":
@@ -399,6 +461,8 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
             "low_level_torque": self._ll_torque.copy(),
             "action_torque": a * self._action_scale,
             "time": self.time,
+            "saturated": self._saturated.copy(),
+            "saturated_substeps": self._saturated_substeps,
         }
         return reward_pos + reward_ori + reward_ctrl, info
 

@@ -23,7 +23,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from exo_gym.control import CONTROLLER_NAMES, min_eig_L
+from exo_gym.control import CONTROLLER_NAMES
 from exo_gym.experiments.metrics import EpisodeLog, summarize
 from exo_gym.experiments.plots import plot_results
 from exo_gym.experiments.reporting import json_default, print_table, write_json
@@ -69,7 +69,7 @@ def evaluate_controllers(
         logs = []
         for k in range(episodes):
             bar.set_postfix_str(f"{name} seed {seed + k}")
-            logs.append(run_episode(env, lambda o, z=zero: z, seed + k, min_eig=lambda c=ctrl: min_eig_L(c)))
+            logs.append(run_episode(env, lambda o, z=zero: z, seed + k, min_eig=lambda c=ctrl: c.min_eig_L))
             bar.update(1)
         env.close()
         results[name] = summarize(logs, ctrl)
@@ -89,11 +89,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), choices=CONTROLLER_NAMES)
     p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
     p.add_argument(
-        "--backend", choices=("fast", "reference"), default="fast", help="VDC backend (numba kernel or numpy)"
+        "--backend", choices=("auto", "fast", "reference"), default="auto",
+        help="VDC backend: the numba kernel where it implements the law (auto), always numba, or numpy"
     )
     p.add_argument("--out", default="results/baseline", help="output directory (results.json, PNGs)")
     p.add_argument("--json", action="store_true", help="also print results.json to stdout")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument(
+        "--plot-controllers", nargs="+", default=None, metavar="NAME",
+        help="controllers/agent rows in the per-controller plots (default: all evaluated)",
+    )  # fmt: skip
+    p.add_argument(
+        "--video", metavar="DIR", default=None,
+        help="also record the first episode of each controller and agent as an MP4 in DIR (headless, EGL)",
+    )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--agent", nargs="*", default=[], metavar="RUN_DIR",
@@ -144,7 +153,7 @@ def evaluate_policy(
         return agent.predict(obs, deterministic=True)[0]
 
     logs = [
-        run_episode(env, act, seed + k, min_eig=(lambda: min_eig_L(controller)) if controller is not None else None)
+        run_episode(env, act, seed + k, min_eig=(lambda: controller.min_eig_L) if controller is not None else None)
         for k in range(episodes)
     ]
     env.close()
@@ -197,8 +206,17 @@ def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]
     print(f"wall time {wall:.1f} s")
     write_json(os.path.join(args.out, "results.json"), data)
     if not args.no_plots:
-        for path in plot_results(logs, args.out):
+        for path in plot_results(logs, args.out, controllers=getattr(args, "plot_controllers", None)):
             print(f"wrote {path}")
+    if getattr(args, "video", None):
+        from exo_gym.experiments.video import record_controller, record_policy
+
+        for name in args.controllers:
+            print("wrote " + record_controller(name, args.video, args.seed, human=args.human,
+                                               episode_duration=args.duration, backend=backend))  # fmt: skip
+        for label, agent in agents.items():
+            print("wrote " + record_policy(agent, label, args.video, args.seed, human=args.human,
+                                           episode_duration=args.duration))  # fmt: skip
     print(f"wrote {os.path.join(args.out, 'results.json')}")
     if args.json:
         print(json.dumps(data, indent=2, default=json_default))

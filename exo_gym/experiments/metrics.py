@@ -32,6 +32,9 @@ class EpisodeLog:
     unstable: bool = False
     failure: str = ""  # the exception that ended the episode, if a controller raised one
     info: dict[str, Any] = field(default_factory=dict)  # the reset info (human and task draws)
+    ori_error_vec: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # (T, 3) e_o (eq. 38), world
+    saturated_substeps: np.ndarray | None = None  # (T,) substeps of each step with a joint at its torque limit
+    frame_skip: int = 1  # substeps per step
 
     def metrics(self) -> dict[str, float]:
         """Scalar metrics of this episode."""
@@ -52,9 +55,10 @@ class EpisodeLog:
         }
         if self.torque_limits is not None and len(self.t):
             sat = np.abs(tau) >= 0.999 * self.torque_limits
-            out["saturation"] = float(np.mean(np.any(sat, axis=1)))  # fraction of steps with a joint at its limit
-            for j in range(tau.shape[1]):
+            for j in range(tau.shape[1]):  # fraction of steps whose last substep had joint j at its limit
                 out[f"saturation_j{j + 1}"] = float(np.mean(sat[:, j]))
+        if self.saturated_substeps is not None and len(self.t):  # fraction of substeps with any joint clipped
+            out["saturation"] = float(np.sum(self.saturated_substeps)) / (len(self.t) * self.frame_skip)
         for k, a in enumerate(AXES):
             out[f"pos_rmse_{a}_mm"] = 1e3 * rms(self.pos_error_xyz[:, k])
         return out

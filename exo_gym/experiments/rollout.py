@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from controllers.errors import NUMERICAL_ERRORS
 from exo_gym.experiments.metrics import EpisodeLog
 from exo_gym.observation import OBS_LAYOUT
 
@@ -28,7 +29,7 @@ def run_episode(
     """
     obs, reset_info = env.reset(seed=int(seed))
     L = OBS_LAYOUT
-    rec: dict[str, list] = {k: [] for k in ("t", "dt", "pe", "oe", "exyz", "pd", "p", "tau", "w", "eig")}
+    rec: dict[str, list] = {k: [] for k in ("t", "dt", "pe", "oe", "exyz", "eo", "pd", "p", "tau", "w", "eig", "sat")}
     unstable = False
     failure = ""
     n = 0
@@ -37,7 +38,7 @@ def run_episode(
         try:
             action = act(obs)
             obs, _, terminated, truncated, info = env.step(action)
-        except (FloatingPointError, np.linalg.LinAlgError) as e:  # a controller blew up (e.g. NAL overflow)
+        except NUMERICAL_ERRORS as e:  # a policy outside the env blew up (the env itself never raises for this)
             unstable = True
             failure = f"{type(e).__name__}: {e}"
             break
@@ -48,11 +49,13 @@ def run_episode(
         rec["pe"].append(float(info["pos_error"]))
         rec["oe"].append(float(info["ori_error"]))
         rec["exyz"].append(e_p)
+        rec["eo"].append(np.asarray(obs[L.ori_error], dtype=float))
         rec["pd"].append(p_d)
         rec["p"].append(p_d - e_p)
         rec["tau"].append(np.asarray(info["torque"], dtype=float))
         rec["w"].append(np.asarray(info["human_wrench"], dtype=float))
         rec["eig"].append(float(min_eig()) if min_eig is not None else float("nan"))
+        rec["sat"].append(int(info.get("saturated_substeps", 0)))
         n += 1
         if info.get("unstable", False) or terminated:
             unstable = bool(info.get("unstable", terminated))
@@ -76,10 +79,13 @@ def run_episode(
         torque=arr("tau", (7,)),
         human_wrench=arr("w", (6,)),
         min_eig_L=arr("eig", ()),
+        saturated_substeps=arr("sat", ()),
+        frame_skip=int(getattr(getattr(env, "unwrapped", env), "frame_skip", 1)),
         torque_limits=getattr(getattr(env, "unwrapped", env), "torque_limits", None),
         unstable=unstable,
         failure=failure,
         info=dict(reset_info),
+        ori_error_vec=arr("eo", (3,)),
     )
 
 
@@ -95,12 +101,14 @@ def make_env(
 ) -> tuple[Any, Any]:
     """(env, controller): ExoArmResidual-v0 with controller ``name`` as the 1 kHz low-level layer
     (``residual_scale=0.1``, ``frame_skip=10``); driven with a zero action it is the classical controller alone,
-    which makes its rows comparable with residual agents evaluated on the same env."""
+    which makes its rows comparable with residual agents evaluated on the same env. The projection law runs with
+    ``allow_inconsistent_estimates`` (it does not keep L̂ ≻ 0, which is what its row shows)."""
     from exo_gym.envs.exo_arm_residual_v0 import ExoArmResidualEnv
 
+    env_kwargs.setdefault("allow_inconsistent_estimates", name == "vdc-projection")
     env = ExoArmResidualEnv(
         controller=name,
-        controller_backend=backend or "fast",
+        controller_backend=backend or "auto",
         controller_kwargs=controller_kwargs,
         human=human,
         human_options=human_options,
