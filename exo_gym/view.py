@@ -1,0 +1,189 @@
+"""Watch a controller or a trained agent drive ExoArm: ``python -m exo_gym.view`` (or ``scripts/view.py``).
+
+In a window (``mujoco.viewer.launch_passive``), in real time, with the scene decorations of ``exo_gym.scene``
+(target ghost, the person's force arrow, their intended position) and a status line; or, with ``--video DIR``,
+headless to an MP4 (EGL; no display needed). A classical controller runs as the baseline evaluation runs it:
+ExoArmResidual-v0 with that controller as the 1 kHz low-level layer and a zero residual.
+
+Keys in the window (besides MuJoCo's own mouse and keyboard controls):
+
+    space        pause / resume
+    right arrow  one agent step (10 ms) while paused
+    backspace    restart the episode (same seed)
+    N            next episode (seed + 1)
+    D            decorations on / off
+
+This is a command module: ``import exo_gym`` does not import it. A trained agent comes in as a policy object
+(``main(argv, agent=...)``; ``scripts/view.py --agent RUN_DIR`` loads one with ``agents.load_agent``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from exo_gym.control import CONTROLLER_NAMES
+from exo_gym.human import HUMAN_MODES, INTENT_KINDS
+
+KEYS = {"pause": 32, "step": 262, "restart": 259, "next": 78, "decorations": 68}
+"""GLFW key codes of the viewer's keys: space, right arrow, backspace, N, D."""
+
+KEY_HELP = (
+    "keys: space = pause/resume, right arrow = one step (10 ms) while paused, backspace = restart the episode, "
+    "N = next episode (seed + 1), D = decorations on/off; mouse and MuJoCo's own keys move the camera"
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m exo_gym.view",
+        description="Watch a controller or a trained agent on ExoArm in MuJoCo's viewer (real time), or record an "
+        "MP4 headless with --video. The scene shows the target pose (green ghost with frame axes), the person's "
+        "force at the handle (yellow arrow, 1 cm per N) and the person's intended position (magenta dot).",
+        epilog=KEY_HELP,
+    )
+    p.add_argument("--controller", choices=CONTROLLER_NAMES, default="vdc-nal",
+                   help="classical controller (ExoArmResidual-v0 with a zero residual); ignored with --agent")
+    p.add_argument("--agent", metavar="RUN_DIR", default=None,
+                   help="a saved agent (scripts/train_residual.py run directory); scripts/view.py loads it")
+    p.add_argument("--seed", type=int, default=0, help="episode seed (the baseline evaluation's are 0, 1, …)")
+    p.add_argument("--human", choices=HUMAN_MODES, default="intent", help="wearer model")
+    p.add_argument("--intent", choices=("random", *INTENT_KINDS), default=None,
+                   help="the person's intent (human_options={'intent': …}; default: the env's, follow)")
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument("--speed", type=float, default=1.0, help="viewer speed as a multiple of real time (> 0)")
+    p.add_argument("--video", metavar="DIR", default=None,
+                   help="no window: record the episode headless to DIR/<controller|agent>_seed<seed>.mp4")
+    p.add_argument("--width", type=int, default=640, help="video width (px)")
+    p.add_argument("--height", type=int, default=480, help="video height (px)")
+    p.add_argument("--max-steps", type=int, default=None, help="stop the video after this many agent steps")
+    return p  # fmt: skip
+
+
+def _human_options(args: argparse.Namespace) -> dict[str, Any] | None:
+    return {"intent": args.intent} if args.intent is not None else None
+
+
+def make_view_env(args: argparse.Namespace, agent: Any = None, **render_kwargs: Any) -> tuple[Any, Any, str]:
+    """(unwrapped env, act(obs) -> action, label) for the parsed arguments."""
+    if agent is not None:
+        import gymnasium as gym
+
+        import exo_gym  # noqa: F401  (registers the envs)
+
+        kwargs = {**dict(agent.env_kwargs), "human": args.human, "episode_duration": args.duration}
+        if args.intent is not None:
+            kwargs["human_options"] = {**(kwargs.get("human_options") or {}), "intent": args.intent}
+        env = gym.make(agent.env_id, **kwargs, **render_kwargs).unwrapped
+        label = "agent_" + os.path.basename(os.path.normpath(str(args.agent or "agent")))
+        return env, (lambda o: agent.predict(o, deterministic=True)[0]), label
+    from exo_gym.experiments.rollout import make_env
+
+    env, _ = make_env(args.controller, human=args.human, episode_duration=args.duration,
+                      human_options=_human_options(args), **render_kwargs)  # fmt: skip
+    zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    return env, (lambda o: zero), args.controller
+
+
+def record(args: argparse.Namespace, agent: Any = None) -> str:
+    """The ``--video`` mode: one episode to an MP4; returns its path."""
+    from exo_gym.experiments.video import record_episode, video_env_kwargs
+
+    env, act, label = make_view_env(args, agent, **video_env_kwargs(args.width, args.height))
+    path = os.path.join(args.video, f"{label}_seed{args.seed}.mp4")
+    try:
+        n = record_episode(env, act, args.seed, path, max_steps=args.max_steps)
+    finally:
+        env.close()
+    print(f"wrote {path} ({n} frames at {env.metadata['render_fps']} fps)")
+    return path
+
+
+def has_display() -> bool:
+    """Whether a window can be opened (an X or Wayland display, or macOS/Windows)."""
+    return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def watch(args: argparse.Namespace, agent: Any = None) -> int:
+    """The interactive mode: the passive viewer, stepping the env in real time until the window closes."""
+    import mujoco
+    import mujoco.viewer
+
+    from exo_gym.scene import VIDEO_CAMERA, add_markers, decoration_markers, status_text
+
+    env, act, label = make_view_env(args)
+    state = {"paused": False, "step": False, "restart": False, "next": False, "decorations": True}
+
+    def on_key(key: int) -> None:
+        if key == KEYS["pause"]:
+            state["paused"] = not state["paused"]
+        elif key == KEYS["step"]:
+            state["step"] = True
+        elif key == KEYS["restart"]:
+            state["restart"] = True
+        elif key == KEYS["next"]:
+            state["next"] = True
+        elif key == KEYS["decorations"]:
+            state["decorations"] = not state["decorations"]
+
+    seed = args.seed
+    obs, _ = env.reset(seed=seed)
+    print(f"{label}, seed {seed}; {KEY_HELP}")
+    with mujoco.viewer.launch_passive(env.model, env.data, key_callback=on_key) as viewer:
+        viewer.cam.distance = VIDEO_CAMERA["distance"]
+        viewer.cam.azimuth = VIDEO_CAMERA["azimuth"]
+        viewer.cam.elevation = VIDEO_CAMERA["elevation"]
+        viewer.cam.lookat[:] = VIDEO_CAMERA["lookat"]
+        done = False
+        while viewer.is_running():
+            t0 = time.perf_counter()
+            if state["restart"] or state["next"]:
+                seed += 1 if state["next"] else 0
+                state["restart"] = state["next"] = False
+                obs, _ = env.reset(seed=seed)
+                done = False
+                print(f"episode seed {seed}")
+            if not done and (not state["paused"] or state["step"]):
+                obs, _, terminated, truncated, info = env.step(act(obs))
+                done = terminated or truncated
+                if terminated:
+                    print(f"episode ended: {info.get('failure', 'terminated')}")
+            state["step"] = False
+            with viewer.lock():
+                viewer.user_scn.ngeom = 0
+                if state["decorations"]:
+                    add_markers(viewer.user_scn, decoration_markers(env, body=True))
+                paused = "  [paused]" if state["paused"] else ("  [episode over: backspace/N]" if done else "")
+                viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, status_text(env) + paused, None))
+            viewer.sync()
+            time.sleep(max(0.0, env.dt / args.speed - (time.perf_counter() - t0)))
+    env.close()
+    return 0
+
+
+def main(argv: Sequence[str] | None = None, agent: Any = None) -> int:
+    """``python -m exo_gym.view`` / ``scripts/view.py``; ``agent`` is a loaded policy (``.predict``, ``.env_id``,
+    ``.env_kwargs``) for ``--agent``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.speed <= 0 or args.duration <= 0:
+        parser.error(f"--speed and --duration must be > 0, got {args.speed} and {args.duration}")
+    if args.agent is not None and agent is None:
+        parser.error("--agent needs the agent loaded: run scripts/view.py --agent RUN_DIR (it uses agents.load_agent)")
+    if args.video is not None:
+        record(args, agent)
+        return 0
+    if not has_display():
+        print("no display (DISPLAY is unset), so no viewer window: use --video DIR to record an MP4 headless")
+        return 2
+    return watch(args, agent)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
