@@ -8,7 +8,7 @@ after ``S`` is dropped and the new process appends to what came before:
 - ``eval/evaluations.npz``, ``eval/pos_rmse.npz``: the periodic-evaluation callback reloads the entries up to
   ``S`` (``load_eval_history``) and appends;
 - TensorBoard (``tb/<algo>_<base>_1``): SB3 continues in the same run directory; a ``purge_step=S`` marker
-  makes TensorBoard discard the interrupted process's events at steps ≥ ``S``.
+  makes TensorBoard discard the interrupted process's events at steps > ``S``.
 """
 
 from __future__ import annotations
@@ -60,8 +60,9 @@ def tensorboard_run_dir(tb_root: Path, tb_log_name: str, resume: bool) -> Path:
 
 
 def purge_tensorboard_after(run_dir: Path, step: int) -> None:
-    """Mark ``run_dir`` so TensorBoard drops earlier events at steps ≥ ``step`` (an interrupted process's)."""
+    """Mark ``run_dir`` so TensorBoard drops earlier events at steps > ``step`` (an interrupted process's; the
+    evaluation at ``step`` itself ran before the checkpoint and stays)."""
     from torch.utils.tensorboard import SummaryWriter
 
     run_dir.mkdir(parents=True, exist_ok=True)
-    SummaryWriter(log_dir=str(run_dir), purge_step=int(step)).close()
+    SummaryWriter(log_dir=str(run_dir), purge_step=int(step) + 1).close()

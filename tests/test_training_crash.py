@@ -17,6 +17,7 @@ from tests.training_helpers import (
     children,
     run_cli,
     subprocess_env,
+    tensorboard_steps,
     tiny_hyperparams,
     train_cli,
     wait_for,
@@ -68,6 +69,8 @@ def test_sigkill_during_checkpoint_write_then_resume(tmp_path: Path) -> None:
     assert 400 - 2 * 30 < steps <= 400  # every episode once; at most the episode in progress at each stop lost
     final, _ = find_resumable(out / "checkpoints")
     assert final.steps == 400 and _buffer_size(final) == 400
+    # TensorBoard: one curve over the whole run, the killed process's evaluation at 200 purged
+    assert tensorboard_steps(out, "eval/mean_reward") == [100, 200, 300, 400]
     assert not list(out.rglob(".*.tmp-*")), "temporary files left behind"
     assert not (out / "checkpoints" / "step_0000000100" / "replay_buffer.pkl").exists()  # pruned
 

@@ -78,3 +78,13 @@ def alive(pid: int) -> bool:
 
 def subprocess_env(**extra: str) -> dict[str, str]:
     return {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), **extra}
+
+
+def tensorboard_steps(out: Path, tag: str) -> list[int]:
+    """Steps of scalar ``tag`` in the run's TensorBoard logs, as TensorBoard shows them (purges applied)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    (run,) = sorted((out / "tb").iterdir())
+    acc = EventAccumulator(str(run))
+    acc.Reload()
+    return [e.step for e in acc.Scalars(tag)]

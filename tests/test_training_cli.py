@@ -1,0 +1,91 @@
+"""The training, headline and evaluation scripts check their arguments before any work and document every option."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+
+from tests.training_helpers import ROOT
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _option_entries(help_text: str) -> dict[str, str]:
+    """Option → its help entry, from argparse's help text."""
+    body = help_text.split("options:", 1)[1]
+    entries = re.split(r"\n  (?=-)", "\n" + body)
+    return {e.split()[0].rstrip(","): " ".join(e.split()) for e in entries if e.strip().startswith("-")}
+
+
+@pytest.mark.parametrize("parser_of", ["train", "headline"])
+def test_every_option_has_help_with_its_default(parser_of: str) -> None:
+    if parser_of == "train":
+        parser = _script("train_residual").build_parser()
+    else:
+        from agents.headline import build_parser
+
+        parser = build_parser()
+    text = parser.format_help()
+    entries = _option_entries(text)
+    assert {"--seed", "--out"} <= set(entries)
+    for option, entry in entries.items():
+        if option != "-h":
+            assert "(default:" in entry, entry
+    assert "The library behind" not in text and "``" not in text  # no library docstring
+
+
+def test_train_script_refuses_an_untrained_model(tmp_path: Path, capsys) -> None:
+    """--timesteps 500 below the default learning_starts (2000): an error, not an untrained model.zip."""
+    rc = _script("train_residual").main(["--timesteps", "500", "--out", str(tmp_path / "r"), "--no-progress"])
+    assert rc == 2
+    assert "learning_starts: 2000 must be < the run's timesteps (500)" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--episodes", "0"], "--episodes must be >= 1, got 0"),
+    (["--out", "FILE"], "exists and is not a directory"),
+    (["--out", "FILE/sub"], "is not a writable directory"),
+    (["--agent", "/nonexistent"], "--agent /nonexistent: /nonexistent is not a training run"),
+])  # fmt: skip
+def test_evaluate_baseline_checks_arguments_before_evaluating(tmp_path: Path, monkeypatch, capsys, argv, message):
+    import exo_gym.experiments.evaluation as evaluation
+    from agents.commands import evaluate_baseline
+
+    def must_not_run(*_a, **_k):
+        raise AssertionError("the evaluation ran before the arguments were checked")
+
+    monkeypatch.setattr(evaluation, "run", must_not_run)
+    (tmp_path / "FILE").write_text("results of another run")
+    argv = [a.replace("FILE", str(tmp_path / "FILE")) for a in argv]
+    default_out = [] if "--out" in argv else ["--out", str(tmp_path / "o")]
+    with pytest.raises(SystemExit) as exit_:
+        evaluate_baseline([*argv, "--no-plots", "--no-progress", *default_out])
+    assert exit_.value.code == 2
+    assert message in capsys.readouterr().err
+    assert (tmp_path / "FILE").read_text() == "results of another run"
+
+
+def test_headline_checks_arguments_before_training(tmp_path: Path, capsys) -> None:
+    from agents.headline import main
+
+    with pytest.raises(SystemExit):
+        main(["--episodes", "0", "--out", str(tmp_path)])
+    assert "--episodes must be >= 1" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--skip-train", "--out", str(tmp_path)])
+    assert "holds no trained agent" in capsys.readouterr().err
+    run = tmp_path / "runs" / "sac_residual"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text("{}")
+    with pytest.raises(SystemExit):
+        main(["--out", str(tmp_path)])
+    assert "already holds a training run; pass --force" in capsys.readouterr().err
