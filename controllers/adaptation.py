@@ -56,6 +56,9 @@ N_THETA = 13
 EXP_MAX = 700.0
 """Largest exponent the motor law's exp is evaluated at (exp(709.8) overflows a float64)."""
 
+BOX_TOL = 1e-12
+"""Relative tolerance of the box test: an estimate on the boundary (after a projection) counts as inside."""
+
 DEFAULT_BOX_RATIO = 3.2
 """ρ of ``RobustNaturalAdaptationLaw``: every estimate stays in L₀/ρ ≼ L̂ ≼ ρ L₀ (mass within [m₀/ρ, ρ m₀]).
 Chosen so the wearer fits: the heaviest person of the simulated range (100 kg, segments +10 %) at most triples
@@ -157,7 +160,7 @@ def geodesic_box_projection(F: np.ndarray, K0: np.ndarray, K0_inv: np.ndarray, r
     G = K0_inv @ F
     w, U = np.linalg.eigh(G @ G.T)
     lo, hi = 1.0 / rho, rho
-    if w[0] >= lo and w[-1] <= hi:
+    if w[0] >= lo * (1.0 - BOX_TOL) and w[-1] <= hi * (1.0 + BOX_TOL):  # inside (to round-off: idempotent)
         return F, False
     return K0 @ (U * np.sqrt(np.clip(w, lo, hi))), True
 

@@ -43,6 +43,7 @@ import numpy as np
 from numba import njit
 
 from controllers.adaptation import (
+    BOX_TOL,
     KAPPA_WARN,
     AdaptationLaw,
     FixedLaw,
@@ -98,6 +99,7 @@ ERR_Q, ERR_QD, ERR_QUAT, ERR_TARGET, ERR_QDR, ERR_QDDR = -1, -2, -3, -4, -5, -6
 ERR_SIGNAL, ERR_NAL, ERR_SHAPE, ERR_MOTOR = -7, -8, -9, -10
 QUAT_NORM_TOL = 1e-6
 KAPPA_WARN_ = float(KAPPA_WARN)
+BOX_TOL_ = float(BOX_TOL)
 
 
 def out_size(n: int) -> int:
@@ -525,7 +527,7 @@ def _box_projection(C, i, rho, wi, X):
     clipped = False
     for k in range(4):
         w = X[X_D4 + k]
-        if w < lo or w > hi:
+        if w < lo * (1.0 - BOX_TOL_) or w > hi * (1.0 + BOX_TOL_):
             clipped = True
     if not clipped:
         return

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
+from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw, RobustNaturalAdaptationLaw
 from controllers.chain import forward_kinematics
 from controllers.fast import FastVDCController
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
@@ -30,7 +30,11 @@ LAWS = {
     "nal": lambda: NaturalAdaptationLaw(50.0, gamma_a=20.0),
     "projection": lambda: ProjectionLaw(np.linspace(0.5, 2.0, 13), relative_bound=0.3, rho_a=0.5),
     "fixed": FixedLaw,
+    # a tight box, so that the projection is active in this short run
+    "nal-robust": lambda: RobustNaturalAdaptationLaw(50.0, gamma_a=20.0, rho=1.02),
 }
+LIMITS = {"nal-robust": 0.6}
+"""Torque limits (× the peak torque of the unclipped run) for the laws whose adaptation freezes under saturation."""
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -59,13 +63,17 @@ def _setup(model: mujoco.MjModel, site: str | None, seed: int):
 def _run_pair(model, site, seed, law_name, n_steps=N_STEPS, perturb=None):
     """Worst relative differences (torque, φ̂, Î_m) between reference and fast over a closed-loop run."""
     chain, phi0, Im0, traj, q0, qd0 = _setup(model, site, seed)
-    ref = VDCController(chain, phi0, Im0, LAWS[law_name]())
+    common = {}
+    if law_name in LIMITS:  # limits that clip some of the steps, so the frozen updates are compared too
+        common["torque_limits"] = np.full(chain.n, LIMITS[law_name] * _peak_torque(model, site, seed))
+    ref = VDCController(chain, phi0, Im0, LAWS[law_name](), **common)
     kw = {} if perturb is None else perturb
-    fast = FastVDCController(chain, phi0, Im0, LAWS[law_name](), **kw)
+    fast = FastVDCController(chain, phi0, Im0, LAWS[law_name](), **common, **kw)
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = q0, qd0
     mujoco.mj_forward(model, data)
     worst = np.zeros(3)
+    frozen = projected = 0
     for k in range(n_steps):
         target = traj.sample(k * model.opt.timestep)
         q, qd = data.qpos.copy(), data.qvel.copy()
@@ -73,9 +81,31 @@ def _run_pair(model, site, seed, law_name, n_steps=N_STEPS, perturb=None):
         tau_f = fast.compute(q, qd, target)
         worst = np.maximum(worst, [_rel(tau_f, tau), _rel(fast.phi_hat, ref.phi_hat),
                                    _rel(fast.motor_inertia_hat, ref.motor_inertia_hat)])
+        assert fast.last.adapted == ref.last.adapted
+        np.testing.assert_array_equal(fast.last.saturated, ref.last.saturated)
+        frozen += not ref.last.adapted
+        projected += any(getattr(e, "projected", False) for e in ref.bodies + ref.motors)
         data.ctrl[:] = tau
         mujoco.mj_step(model, data)
+    if law_name == "nal-robust":  # both special paths of the robust law were exercised
+        assert 0 < frozen < n_steps and projected > 0, (frozen, projected)
     return worst, ref, fast
+
+
+def _peak_torque(model: mujoco.MjModel, site: str | None, seed: int) -> float:
+    """Largest |τ| of a short unclipped reference run (to set limits that clip part of it)."""
+    chain, phi0, Im0, traj, q0, qd0 = _setup(model, site, seed)
+    ref = VDCController(chain, phi0, Im0, NaturalAdaptationLaw(50.0, gamma_a=20.0))
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = q0, qd0
+    mujoco.mj_forward(model, data)
+    peak = 0.0
+    for k in range(N_STEPS):
+        tau = ref.compute(data.qpos.copy(), data.qvel.copy(), traj.sample(k * model.opt.timestep))
+        peak = max(peak, float(np.max(np.abs(tau))))
+        data.ctrl[:] = tau
+        mujoco.mj_step(model, data)
+    return peak
 
 
 def _exo() -> mujoco.MjModel:

@@ -18,6 +18,7 @@ from exo_gym.human import HUMAN_MODES, Human, HumanConfig
 from exo_gym.low_level import LowLevelController
 from exo_gym.model import EXO_ARM_XML, arm_info, resolve_xml
 from exo_gym.observation import OBS_LAYOUT, OBSERVATION_STRUCTURE
+from exo_gym.scene import SceneDecorations
 from exo_gym.task import PoseTrackingTask, TaskConfig
 
 DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
@@ -45,7 +46,7 @@ def _accepts_action_torque(controller: Any) -> bool:
     return len(positional) >= 2 or any(p.kind == p.VAR_POSITIONAL for p in params)
 
 
-class ExoArmEnv(MujocoEnv, utils.EzPickle):
+class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     r"""
     ## Description
     An ABLE-like 7-DoF right-arm upper-limb exoskeleton (shoulder 3 DoF, elbow 1, wrist 3; joint axes z, z, z,
@@ -103,8 +104,9 @@ class ExoArmEnv(MujocoEnv, utils.EzPickle):
     substep), ``torque`` (total joint torque applied in the last substep, N·m), ``low_level_torque``,
     ``action_torque``, ``time`` (s), ``saturated`` ((7,) bool: the joints whose total torque was clipped to
     its limit in the last substep), ``saturated_substeps`` (how many substeps of this step had a joint at its
-    limit), and on a terminal step ``failure`` (the cause). ``reset`` returns ``info["human"]`` (a summary of the drawn person) and
-    ``info["task"]``; the full draws are ``env.unwrapped.human.params`` and ``env.unwrapped.task.trajectory``.
+    limit), and on a terminal step ``failure`` (the cause). ``reset`` returns ``info["human"]`` (a summary of
+    the drawn person) and ``info["task"]``; the full draws are ``env.unwrapped.human.params`` and
+    ``env.unwrapped.task.trajectory``.
 
     ## Starting State
     A joint configuration drawn uniformly in a comfortable sub-range of the limits (``exo_gym.task``) plus

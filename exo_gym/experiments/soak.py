@@ -1,0 +1,119 @@
+"""Soak test of the low-level controller under a person who resists: many episodes of ExoArmResidual-v0 with
+"reach"/"random" (or any) intent and zero, uniform or bang-bang (±1) residuals, counting what went wrong.
+
+Per (law, intent, actions) cell: episodes, steps, unstable episodes (and their causes), exceptions that escaped
+``env.step`` (must be 0), the minimum over all steps of λ_min(L̂), the largest ratio between a link-mass estimate
+and the true link mass (exo + the wearer's segment; max(m̂/m, m/m̂), so ≥ 1), and the fraction of substeps with a
+joint at its torque limit.
+
+    python scripts/soak.py --episodes 36 --intent reach random --actions zero uniform bang --law nal-robust --json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+import traceback
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+INTENTS = ("follow", "lead", "reach", "random")
+ACTIONS = ("zero", "uniform", "bang")
+LAWS = {"nal": "vdc-nal", "nal-robust": "vdc-nal-robust"}
+SEED0 = 20_000
+"""Soak episodes start from seeds SEED0 + 1000·cell + k (none of the evaluation's or training's seeds)."""
+
+
+def soak_cell(law: str, intent: str, actions: str, episodes: int, seed: int, duration: float) -> dict[str, Any]:
+    """Run ``episodes`` episodes of one cell and summarise them."""
+    from controllers.mujoco_reader import link_parameters
+    from exo_gym.envs.exo_arm_residual_v0 import ExoArmResidualEnv
+
+    env = ExoArmResidualEnv(controller=LAWS[law], human_options={"intent": intent}, episode_duration=duration)
+    rng = np.random.default_rng(seed)
+    n_act = env.action_space.shape[0]
+    out: dict[str, Any] = {"law": law, "intent": intent, "actions": actions, "episodes": episodes, "steps": 0,
+                           "unstable": 0, "escaped_exceptions": 0, "min_eig_L": math.inf, "max_mass_ratio": 1.0,
+                           "saturated_substeps": 0, "substeps": 0, "failures": [], "exceptions": []}  # fmt: skip
+    for k in range(episodes):
+        env.reset(seed=seed + k)
+        true_mass = link_parameters(env.model)[:, 0]  # exo link + the wearer's segment drawn for this episode
+        try:
+            while True:
+                if actions == "zero":
+                    a = np.zeros(n_act, dtype=np.float32)
+                elif actions == "uniform":
+                    a = rng.uniform(-1.0, 1.0, n_act).astype(np.float32)
+                else:
+                    a = rng.choice([-1.0, 1.0], n_act).astype(np.float32)
+                _, _, terminated, truncated, info = env.step(a)
+                out["steps"] += 1
+                out["saturated_substeps"] += int(info["saturated_substeps"])
+                out["substeps"] += env.frame_skip
+                if terminated:
+                    out["unstable"] += 1
+                    out["failures"].append(f"seed {seed + k}, t = {info['time']:.3f} s: {info.get('failure', '')}")
+                    break
+                out["min_eig_L"] = min(out["min_eig_L"], float(info["min_eig_L"]))
+                m_hat = env.controller.phi_hat[:, 0]
+                ratio = np.maximum(m_hat / true_mass, true_mass / m_hat)
+                out["max_mass_ratio"] = max(out["max_mass_ratio"], float(np.max(ratio)))
+                if truncated:
+                    break
+        except Exception as exc:  # noqa: BLE001 - counting exactly what escapes env.step is the point
+            out["escaped_exceptions"] += 1
+            out["exceptions"].append(f"seed {seed + k}: {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
+    env.close()
+    out["saturation"] = out["saturated_substeps"] / max(out["substeps"], 1)
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
+    p.add_argument("--episodes", type=int, default=36, help="episodes per (law, intent, actions) cell")
+    p.add_argument("--intent", nargs="+", default=list(INTENTS), choices=INTENTS, help="human intent models")
+    p.add_argument("--actions", nargs="+", default=list(ACTIONS), choices=ACTIONS,
+                   help="residuals: zero, uniform in [-1, 1], or bang-bang ±1 (drawn from a seeded generator)")
+    p.add_argument("--law", nargs="+", default=list(LAWS), choices=tuple(LAWS), help="adaptation laws of VDC")
+    p.add_argument("--duration", type=float, default=10.0, help="episode length (simulated s)")
+    p.add_argument("--seed", type=int, default=SEED0, help="first seed of the first cell")
+    p.add_argument("--json", metavar="PATH", default=None, help="write the results as JSON to PATH")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if not args.duration > 0:
+        parser.error(f"--duration must be > 0, got {args.duration}")
+    if args.json and os.path.isdir(args.json):
+        parser.error(f"--json {args.json} is a directory; give a file path")
+    from tqdm.auto import tqdm
+
+    cells = [(law, i, a) for law in args.law for i in args.intent for a in args.actions]
+    t0 = time.perf_counter()
+    results = []
+    for law, intent, actions in tqdm(cells, desc="soak", unit="cell", disable=args.no_progress):
+        seed = args.seed + 1000 * (INTENTS.index(intent) * len(ACTIONS) + ACTIONS.index(actions))
+        results.append(soak_cell(law, intent, actions, args.episodes, seed, args.duration))
+        r = results[-1]
+        print(f"{law:10s} {intent:7s} {actions:7s}: {r['unstable']}/{r['episodes']} unstable, "
+              f"{r['escaped_exceptions']} escaped, min λ(L̂) {r['min_eig_L']:.3g}, "
+              f"max mass ratio {r['max_mass_ratio']:.3g}, saturation {100 * r['saturation']:.1f} %", flush=True)
+    data = {"cells": results, "config": {**vars(args), "wall_time_s": time.perf_counter() - t0}}
+    if args.json:
+        os.makedirs(os.path.dirname(os.path.abspath(args.json)), exist_ok=True)
+        with open(args.json, "w") as f:
+            json.dump(data, f, indent=2, default=float)
+        print(f"wrote {args.json}")
+    return data
