@@ -18,8 +18,11 @@ from exo_gym.scene import (
 )
 
 
-class DecoratedEnv(SceneDecorations, ExoArmResidualEnv):
-    """The mixin as the lead adds it to ExoArmEnv's bases."""
+DecoratedEnv = ExoArmResidualEnv  # ExoArmEnv (and so the residual env) has the decorations mixed in
+
+
+def test_the_envs_draw_the_decorations():
+    assert issubclass(ExoArmResidualEnv, SceneDecorations)
 
 
 def _trajectory(env, steps: int, render: bool) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
