@@ -211,6 +211,26 @@ def find_resumable(root: Path) -> tuple[CheckpointSet | None, list[str]]:
     return None, skipped
 
 
+def set_aside_newer(root: Path, steps: int) -> list[str]:
+    """Clear the sets newer than ``steps`` (those a resume skipped) so the resumed run's own sets are the newest:
+    an incomplete one (no manifest: an interrupted write) is deleted, a damaged one renamed ``step_<N>.skipped``
+    for inspection. Returns what was done, one line each."""
+    done = []
+    for s, path in set_dirs(root):
+        if s <= steps:
+            continue
+        if not (path / MANIFEST).exists():
+            shutil.rmtree(path)
+            done.append(f"deleted the incomplete {path}")
+            continue
+        target = path.with_name(f"{path.name}.skipped")
+        if target.exists():
+            shutil.rmtree(target)
+        path.rename(target)
+        done.append(f"set the damaged {path} aside as {target}")
+    return done
+
+
 def write_checkpoint(root: Path, steps: int, parts: dict[str, bytes], keep: int) -> CheckpointSet:
     """Write one set (``parts``: kind → bytes, kinds of ``FILES``), then prune older sets (see module doc)."""
     path = Path(root) / f"step_{steps:010d}"

@@ -129,7 +129,6 @@ _RANGES: dict[str, tuple[Any, str]] = {
     "n_timesteps": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
     "n_envs": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
     "normalize": (lambda v: isinstance(v, bool), "true or false"),
-    "policy": (lambda v: isinstance(v, str) and v in ("MlpPolicy",), "'MlpPolicy'"),
     "buffer_size": (lambda v: _is_int(v) and v > 0, "an integer > 0"),
     "batch_size": (lambda v: _is_int(v) and v > 0, "an integer > 0"),
     "learning_starts": (lambda v: _is_int(v) and v >= 0, "an integer >= 0"),
@@ -182,7 +181,11 @@ def validate_hyperparams(
         if key in ("seed", "device", "tensorboard_log", "verbose", "_init_setup_model"):
             problems.append(f"{key!r}: set by the training script, not by the YAML file")
             continue
-        if key in _RANGES:
+        if key == "policy":
+            names = sorted(getattr(ALGOS[algo], "policy_aliases", {}))
+            if value not in names:
+                problems.append(f"policy: must be one of {names}, got {value!r}")
+        elif key in _RANGES:
             check, what = _RANGES[key]
             if not check(value):
                 problems.append(f"{key}: must be {what}, got {value!r}")

@@ -40,6 +40,7 @@ from agents.checkpoints import (
     find_resumable,
     full_buffer_nbytes,
     model_bytes,
+    set_aside_newer,
     warn,
     write_checkpoint,
 )
@@ -123,7 +124,10 @@ def _resume_point(out: Path, cfg: TrainConfig, normalize: bool, off_policy: bool
     for why in skipped:
         warn(f"resume: skipping {why}")
     if ckpt is None:
-        raise ValueError(f"--resume: no complete checkpoint in {out / 'checkpoints'}; train without --resume first")
+        old = sorted((out / "checkpoints").glob("rl_model_*_steps.zip"))
+        hint = f" ({old[-1].name} is of the earlier layout without a manifest)" if old else ""
+        raise ValueError(f"--resume: no complete checkpoint in {out / 'checkpoints'}{hint}; "
+                         "train without --resume first")  # fmt: skip
     missing = []
     if normalize and "vecnormalize" not in ckpt.files:
         missing.append(f"the VecNormalize statistics ({ckpt.path / FILES['vecnormalize']})")
@@ -134,6 +138,8 @@ def _resume_point(out: Path, cfg: TrainConfig, normalize: bool, off_policy: bool
         if not cfg.allow_partial_resume:
             raise ValueError(f"{text}; pass --allow-partial-resume to continue without")
         warn(f"{text}; continuing without (--allow-partial-resume)")
+    for line in set_aside_newer(out / "checkpoints", ckpt.steps):
+        warn(f"resume: {line}")
     print(f"resume: from {ckpt.path} ({ckpt.steps} steps)", flush=True)
     return ckpt
 

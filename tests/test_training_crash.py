@@ -59,6 +59,7 @@ def test_sigkill_during_checkpoint_write_then_resume(tmp_path: Path) -> None:
     done = run_cli(train_cli(out, hp, "--timesteps", "400", "--resume"), env=subprocess_env())
     assert done.returncode == 0, done.stderr
     assert "resume: skipping" in done.stderr and "step_0000000200: incomplete" in done.stderr
+    assert f"resume: deleted the incomplete {partial.parent}" in done.stderr
     assert f"resume: from {out / 'checkpoints' / 'step_0000000100'} (100 steps)" in done.stdout
     summary = json.loads((out / "config.json").read_text())
     assert summary["num_timesteps"] == 400 and summary["resumed_from"] == 100

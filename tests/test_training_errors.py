@@ -107,6 +107,9 @@ def test_damaged_newest_checkpoint_is_skipped_naming_the_file(tmp_path: Path, ca
     assert f"resume: skipping {model}: damaged ({size // 3} of {size} bytes)" in capsys.readouterr().err
     done = train(_cfg(tmp_path, resume=True, timesteps=192, allow_partial_resume=True))
     assert done["resumed_from"] == 64 and done["num_timesteps"] == 192
+    kept = sorted(p.name for p in (tmp_path / "run" / "checkpoints").iterdir())
+    assert kept == ["step_0000000128", "step_0000000128.skipped", "step_0000000192"]  # the damaged set kept aside
+    assert (tmp_path / "run" / "checkpoints" / "step_0000000128.skipped" / "model.zip").stat().st_size == size // 3
 
 
 def test_truncated_model_or_vecnormalize_names_the_file(tmp_path: Path) -> None:
