@@ -136,3 +136,11 @@ def test_missing_tensorboard_prints_one_line(tmp_path: Path, monkeypatch, capsys
     assert _tensorboard_dir(tmp_path) is None
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "tensorboard is not installed" in err
+
+
+def test_resume_with_another_algo_or_env_count_is_refused(tmp_path: Path) -> None:
+    train(_cfg(tmp_path, timesteps=64))
+    with pytest.raises(ValueError, match=r"the run in .* has n_envs=1, this one 2"):
+        train(_cfg(tmp_path, resume=True, n_envs=2))
+    with pytest.raises(ValueError, match=r"has algo='sac', this one 'td3'"):
+        train(_cfg(tmp_path, resume=True, algo="td3"))
