@@ -131,6 +131,13 @@ def main(argv: list[str] | None = None) -> int:
                         force=args.force)
             for i, (base, run) in enumerate(zip(("vdc-nal", "none"), runs.values(), strict=True))
         ]  # fmt: skip
+        from agents.config import check_hyperparams_file
+
+        for c in configs:  # a bad budget (e.g. below learning_starts) fails here, not in a worker
+            try:
+                check_hyperparams_file(c.env_id, c.algo, c.hyperparams, c.timesteps, c.n_envs)
+            except ValueError as exc:
+                p.error(str(exc))
         # one process per agent (2 cores); one progress bar on the terminal
         with ProcessPoolExecutor(max_workers=len(configs), mp_context=get_context("spawn")) as pool:
             for summary in pool.map(train, configs):

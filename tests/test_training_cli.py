@@ -81,6 +81,9 @@ def test_headline_checks_arguments_before_training(tmp_path: Path, capsys) -> No
         main(["--episodes", "0", "--out", str(tmp_path)])
     assert "--episodes must be >= 1" in capsys.readouterr().err
     with pytest.raises(SystemExit):
+        main(["--timesteps", "1000", "--out", str(tmp_path / "h")])
+    assert "learning_starts: 2000 must be < the run's timesteps (1000)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
         main(["--skip-train", "--out", str(tmp_path)])
     assert "holds no trained agent" in capsys.readouterr().err
     run = tmp_path / "runs" / "sac_residual"
