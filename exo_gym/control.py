@@ -25,9 +25,8 @@ from controllers.clik import CLIK
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
 from controllers.registry import BACKENDS, make_law, make_vdc
 from controllers.trajectory import CartesianTarget
-from exo_gym.human import SEGMENT_BODIES
-from exo_gym.model import HANDLE_SITE, arm_info
-from exo_gym.observation import OBS_LAYOUT
+from exo_gym.model import HANDLE_SITE, ArmSpec, payload_bodies_of
+from exo_gym.observation import ObservationLayout
 
 VDC_LAWS: dict[str, str] = {
     "vdc-nal": "nal",
@@ -39,6 +38,9 @@ VDC_LAWS: dict[str, str] = {
 
 BASELINES: dict[str, type] = {"computed-torque": ComputedTorqueController, "pd-gravity": PDGravityController}
 """Non-VDC controller name → class (nominal parameters, no adaptation)."""
+
+BASELINE_GAINS: dict[str, tuple[str, ...]] = {"computed-torque": ("omega", "zeta"), "pd-gravity": ("kp", "zeta")}
+"""The keyword gains ``make_controller`` passes on to each non-VDC controller's class."""
 
 CONTROLLER_NAMES = (*VDC_LAWS, *BASELINES)
 """Every controller ``make_controller`` builds, in the baseline table's order."""
@@ -77,14 +79,14 @@ class TaskSpaceController(Protocol):
         """None while the estimates are valid, else what is broken (which estimate, which link, the value)."""
 
 
-def nominal_parameters(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """(φ (7, 10), motor inertias (7,)) the controllers start from: the exo without the wearer's arm."""
+def nominal_parameters(model: mujoco.MjModel, spec: ArmSpec | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(φ (n, 10), motor inertias (n,)) the controllers start from: the exo without the wearer's arm (the payload
+    bodies of ``spec``, or the default ``human_*`` bodies present in ``model``, are left out)."""
+    bodies = spec.payload_bodies if spec is not None else payload_bodies_of(model)[0]
     m = copy.deepcopy(model)
-    for name in SEGMENT_BODIES:
-        b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
-        if b >= 0:
-            m.body_mass[b] = 0.0
-            m.body_inertia[b] = 0.0
+    for b in bodies.values():
+        m.body_mass[b] = 0.0
+        m.body_inertia[b] = 0.0
     return link_parameters(m), motor_inertias(m)
 
 
@@ -103,36 +105,43 @@ def make_controller(
     rho: float = DEFAULT_BOX_RATIO,
     chain: Chain | None = None,
     torque_limits: np.ndarray | None = None,
+    spec: ArmSpec | None = None,
+    **baseline_gains: float,
 ) -> TaskSpaceController:
     """Build one of ``CONTROLLER_NAMES`` for the arm in ``model`` with nominal parameters and the paper's gains.
 
     ``backend``: "auto" (the numba kernel where it implements the law, else numpy), "fast" or "reference"; both
     give the same torques to round-off (tests/test_fast_vdc.py, tests/test_controllers.py). ``rho``: the box
     ratio of "vdc-nal-robust". ``torque_limits`` (default: the model's actuator limits) is the clip the torque
-    meets, which the robust law's saturation-aware adaptation needs.
+    meets, which the robust law's saturation-aware adaptation needs. ``spec``: the arm's ``ArmSpec`` (default:
+    read from ``model``), for the payload bodies the nominal model leaves out and the torque limits.
+    ``baseline_gains``: the gains of a non-VDC controller, passed on to its class (``BASELINE_GAINS``:
+    pd-gravity ``kp``, ``zeta``; computed-torque ``omega``, ``zeta``); any other name is a ValueError.
     """
     check_controller_name(name)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     chain = chain if chain is not None else chain_from_mujoco(model, HANDLE_SITE)
-    phi0, m0 = nominal_parameters(model)
+    phi0, m0 = nominal_parameters(model, spec)
     dt = float(model.opt.timestep) if dt is None else float(dt)
     clik = CLIK(chain, xi=xi)
+    if unknown := sorted(set(baseline_gains) - set(BASELINE_GAINS.get(name, ()))):
+        raise ValueError(f"{name} takes no gains {unknown}; its own are {BASELINE_GAINS.get(name, ())}")
     if name in BASELINES:
         return BASELINES[name](chain, phi0, m0, dt=dt, clik=clik, backend="reference" if backend == "reference"
-                               else "fast")  # fmt: skip
+                               else "fast", **baseline_gains)  # fmt: skip
     law_name = VDC_LAWS[name]
     nal = {"gamma": gamma, "gamma_a": gamma_a}
     gains = {"nal": nal, "nal-robust": {**nal, "rho": rho}, "projection": {"rho": projection_rho}}.get(law_name, {})
     if torque_limits is None:
-        torque_limits = arm_info(model).torque_limits
+        torque_limits = (spec or ArmSpec.from_model(model)).torque_limits
     return make_vdc(chain, phi0, m0, make_law(law_name, **gains), backend=backend, K_B=K_B, k_a=k_a, dt=dt,
                     clik=clik, adapt_motors=name != "vdc-fixed", torque_limits=torque_limits)  # fmt: skip
 
 
-def target_from_observation(obs: np.ndarray) -> CartesianTarget:
-    """The desired motion held in one (39,) observation."""
-    L = OBS_LAYOUT
+def target_from_observation(obs: np.ndarray, layout: ObservationLayout | None = None) -> CartesianTarget:
+    """The desired motion held in one observation (of the 7-DoF exo unless ``layout`` says otherwise)."""
+    L = layout or ObservationLayout((obs.shape[-1] - 25) // 2)  # size 2n + 25
     quat = obs[L.target_quat]
     return CartesianTarget(obs[L.target_pos], quat / np.linalg.norm(quat), obs[L.target_twist], obs[L.target_accel])
 
@@ -140,14 +149,24 @@ def target_from_observation(obs: np.ndarray) -> CartesianTarget:
 def torque_from_observation(
     controller: TaskSpaceController, observation: np.ndarray, torque_offset: np.ndarray | None = None
 ) -> np.ndarray:
-    """One control step of ``controller`` on a (39,) observation: joint torques in N·m. ``torque_offset``: a
-    torque added after the controller (the residual), which the controller counts in the clip."""
+    """One control step of ``controller`` (of an n-joint chain) on one observation of the (2n + 25) layout:
+    joint torques in N·m. ``torque_offset``: a torque added after the controller (the residual), which the
+    controller counts in the clip."""
     obs = np.asarray(observation, dtype=np.float64)
-    if obs.shape != (OBS_LAYOUT.size,):
-        raise ValueError(f"observation must have shape ({OBS_LAYOUT.size},), got {obs.shape}")
-    return controller.compute(
-        obs[OBS_LAYOUT.qpos], obs[OBS_LAYOUT.qvel], target_from_observation(obs), torque_offset=torque_offset
-    )
+    L = _layout(controller)
+    if obs.shape != (L.size,):
+        raise ValueError(f"observation must have shape ({L.size},) for a {L.n}-joint arm, got {obs.shape}")
+    return controller.compute(obs[L.qpos], obs[L.qvel], target_from_observation(obs, L), torque_offset=torque_offset)
+
+
+_LAYOUTS: dict[int, ObservationLayout] = {}
+
+
+def _layout(controller: TaskSpaceController) -> ObservationLayout:
+    n = controller.chain.n
+    if n not in _LAYOUTS:
+        _LAYOUTS[n] = ObservationLayout(n)
+    return _LAYOUTS[n]
 
 
 class ControllerAdapter:
@@ -183,15 +202,16 @@ class ControllerPolicy:
     """A controller as an SB3-style policy for ExoArm-v0 (action = torque / torque limit, clipped to [-1, 1]).
 
     ``predict(observation, state=None, episode_start=None, deterministic=True) -> (actions, state)`` takes one
-    (39,) observation or a batch (N, 39) (SB3's ``evaluate_policy`` passes a DummyVecEnv batch). One
-    controller per env index, created by ``factory()``; its adaptation state persists between calls and is
-    reset where ``episode_start`` is True. Actions are float32 (the action space's dtype) unless ``dtype``
-    says otherwise (float64 keeps the torque exact to round-off). The controllers assume that their sample
-    time ``dt`` elapses between calls: ``from_env`` sets it to the env's step (frame_skip × timestep); run them
-    at the physics rate (``frame_skip=1``, the paper's 1 ms) — at frame_skip=10 the torque is held for 10 ms.
-    ``from_env`` refuses an adaptive controller on an env whose step is longer than its physics step (the NAL
-    steps κ = (dt/γ)·max|d| grow ≫ 0.1 at the paper's γ and the estimates run away), unless
-    ``allow_coarse_adaptation=True``; ExoArmResidual-v0 runs the same controllers inside at the physics rate.
+    observation ((39,) for the 7-DoF exo, (2n + 25,) for n joints) or a batch (N, 2n + 25) (SB3's
+    ``evaluate_policy`` passes a DummyVecEnv batch). One controller per env index, created by ``factory()``;
+    its adaptation state persists between calls and is reset where ``episode_start`` is True. Actions are
+    float32 (the action space's dtype) unless ``dtype`` says otherwise (float64 keeps the torque exact to
+    round-off). The controllers assume that their sample time ``dt`` elapses between calls: ``from_env`` sets
+    it to the env's step (frame_skip × timestep); run them at the physics rate (``frame_skip=1``, the paper's
+    1 ms) — at frame_skip=10 the torque is held for 10 ms. ``from_env`` refuses an adaptive controller on an env
+    whose step is longer than its physics step (the NAL steps κ = (dt/γ)·max|d| grow ≫ 0.1 at the paper's γ
+    and the estimates run away), unless ``allow_coarse_adaptation=True``; ExoArmResidual-v0 runs the same
+    controllers inside at the physics rate.
     """
 
     def __init__(
@@ -200,8 +220,9 @@ class ControllerPolicy:
         self.factory = factory
         self.dtype = np.dtype(dtype)
         self.torque_limits = np.asarray(torque_limits, dtype=np.float64)
-        if self.torque_limits.shape != (7,) or np.any(self.torque_limits <= 0):
-            raise ValueError(f"torque_limits must be 7 positive numbers, got {torque_limits}")
+        if self.torque_limits.ndim != 1 or self.torque_limits.size < 1 or np.any(~(self.torque_limits > 0)):
+            raise ValueError(f"torque_limits must be n positive numbers (one per joint), got {torque_limits}")
+        self.layout = ObservationLayout(self.torque_limits.size)
         self.controllers: list[TaskSpaceController] = []
 
     @classmethod
@@ -218,11 +239,12 @@ class ControllerPolicy:
             raise ValueError(
                 f"{name} adapts once per env step, here every {kwargs['dt'] * 1e3:g} ms (frame_skip="
                 f"{getattr(base, 'frame_skip', '?')}); at the paper's gains its adaptation steps are far too large "
-                "and the estimates run away. Use gym.make('ExoArm-v0', frame_skip=1, max_episode_steps=10_000) "
+                "and the estimates run away. Use gym.make('ExoArm-v0', frame_skip=1) "
                 "(the paper's 1 kHz), or ExoArmResidual-v0 (the controller runs inside at every physics step), or "
                 "a non-adaptive controller (vdc-fixed, pd-gravity, computed-torque); "
                 "allow_coarse_adaptation=True overrides this check."
             )
+        kwargs.setdefault("spec", getattr(base, "arm", None))
         make_controller(name, base.model, **kwargs)  # bad gains or backend raise here, not at the first predict
         return cls(lambda: make_controller(name, base.model, **kwargs), base.torque_limits, dtype)
 
@@ -240,13 +262,14 @@ class ControllerPolicy:
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1
         batch = obs[None] if single else obs
-        if batch.ndim != 2 or batch.shape[1] != OBS_LAYOUT.size:
-            raise ValueError(f"observation must have shape (39,) or (N, 39), got {obs.shape}")
+        size = self.layout.size
+        if batch.ndim != 2 or batch.shape[1] != size:
+            raise ValueError(f"observation must have shape ({size},) or (N, {size}), got {obs.shape}")
         while len(self.controllers) < batch.shape[0]:
             self.controllers.append(self.factory())
         starts = np.zeros(batch.shape[0], bool) if episode_start is None else np.asarray(episode_start, bool)
         starts = np.broadcast_to(starts, (batch.shape[0],))
-        actions = np.empty((batch.shape[0], 7), dtype=self.dtype)
+        actions = np.empty((batch.shape[0], self.layout.n), dtype=self.dtype)
         for i, o in enumerate(batch):
             if starts[i]:
                 self.controllers[i].reset()

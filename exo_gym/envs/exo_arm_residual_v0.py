@@ -10,7 +10,6 @@ from gymnasium.spaces import Box
 
 from exo_gym.control import ControllerAdapter, check_controller_name, make_controller
 from exo_gym.envs.exo_arm_v0 import ExoArmEnv
-from exo_gym.observation import OBS_LAYOUT
 
 
 class ExoArmResidualEnv(ExoArmEnv):
@@ -29,7 +28,7 @@ class ExoArmResidualEnv(ExoArmEnv):
     run away. ``controller="vdc-nal"`` is the paper's law exactly.
 
     ## Action Space
-    ``Box(-1, 1, (7,), float32)``: the residual torque is ``a × residual_scale × torque_limit`` (default
+    ``Box(-1, 1, (n,), float32)``: the residual torque is ``a × residual_scale × torque_limit`` (default
     ``residual_scale=0.1``, i.e. at most 10 % of each joint's limit), added to the VDC torque; the sum is
     clipped to the torque limits. Out-of-range actions are clipped to [-1, 1]; NaN/inf raise ``ValueError``.
     A small scale keeps an untrained or bad agent from undoing the VDC's tracking, and keeps exploration noise
@@ -37,7 +36,7 @@ class ExoArmResidualEnv(ExoArmEnv):
 
     ## Observation Space
     The 39 numbers of ExoArm-v0 (``ObservationLayout``); with ``observe_vdc_torque=True`` followed by the
-    VDC torque of the last substep divided by the torque limits (7 more, total 46). The default is False:
+    VDC torque of the last substep divided by the torque limits (n more: 46 for the 7-DoF exo). The default is False:
     the VDC torque is a deterministic function of the state and of the adaptation state, and the agent does
     not need it to learn a feedforward correction; it is there for experiments.
 
@@ -85,7 +84,7 @@ class ExoArmResidualEnv(ExoArmEnv):
         )  # fmt: skip
         try:
             self.controller = make_controller(
-                controller, self.model, backend=controller_backend, **(controller_kwargs or {})
+                controller, self.model, backend=controller_backend, spec=self.arm, **(controller_kwargs or {})
             )
         except TypeError as exc:
             kw = sorted(controller_kwargs or {})
@@ -96,7 +95,7 @@ class ExoArmResidualEnv(ExoArmEnv):
         self._ll_takes_action = True
         self.observe_vdc_torque = bool(observe_vdc_torque)
         if self.observe_vdc_torque:
-            size = OBS_LAYOUT.size + self.model.nu
+            size = self.obs_layout.size + self.model.nu
             self.observation_space = Box(low=-np.inf, high=np.inf, shape=(size,), dtype=np.float64)
             self.observation_structure = {**self.observation_structure, "vdc_torque": self.model.nu}
 

@@ -16,8 +16,8 @@ from controllers.errors import NUMERICAL_ERRORS
 from controllers.rotations import orientation_error, quat_from_mat
 from exo_gym.human import HUMAN_MODES, Human, HumanConfig
 from exo_gym.low_level import LowLevelController
-from exo_gym.model import EXO_ARM_XML, arm_info, resolve_xml
-from exo_gym.observation import OBS_LAYOUT, OBSERVATION_STRUCTURE
+from exo_gym.model import EXO_ARM_XML, ArmSpec, resolve_xml
+from exo_gym.observation import ObservationLayout
 from exo_gym.scene import SceneDecorations
 from exo_gym.task import PoseTrackingTask, TaskConfig
 
@@ -60,7 +60,8 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     1 / (``frame_skip`` × ``timestep``) (100 Hz by default).
 
     ## Action Space
-    ``Box(-1, 1, (7,), float32)``: normalised joint torques. The torque applied is ``a × torque_limit`` (with
+    ``Box(-1, 1, (n,), float32)`` for an n-joint arm (n = 7 for the bundled exo, table below): normalised
+    joint torques. The torque applied is ``a × torque_limit`` (with
     ``residual_scale`` set: ``a × residual_scale × torque_limit`` added to the low-level controller's torque),
     the total clipped to the torque limits. **Actions outside [-1, 1] are clipped** to [-1, 1] (the clipped
     action also enters the control cost); NaN or ±inf entries raise ``ValueError`` naming their indices.
@@ -76,8 +77,9 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     | 6   | wrist radial/ulnar deviation      | -1  | 1   | wrist_deviation                      | 5           |
 
     ## Observation Space
-    ``Box(-inf, inf, (39,), float64)``; ``exo_gym.ObservationLayout`` names the slices and ``split(obs)``
-    works on (39,) and (N, 39) arrays. All Cartesian quantities are of the ``handle`` site in the world frame.
+    ``Box(-inf, inf, (2n + 25,), float64)``, 39 for the bundled exo (table below);
+    ``env.unwrapped.obs_layout`` (an ``exo_gym.ObservationLayout``) names the slices and ``split(obs)`` works on
+    single and batched observations. All Cartesian quantities are of the ``handle`` site in the world frame.
 
     | Num   | Observation                                                      | Unit              |
     |-------|------------------------------------------------------------------|-------------------|
@@ -102,7 +104,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     between desired and actual orientation, rad), ``is_success`` (both errors below the success thresholds),
     ``unstable``, ``human_wrench`` ([f; n] in the world frame about the handle point, N and N·m, of the last
     substep), ``torque`` (total joint torque applied in the last substep, N·m), ``low_level_torque``,
-    ``action_torque``, ``time`` (s), ``saturated`` ((7,) bool: the joints whose total torque was clipped to
+    ``action_torque``, ``time`` (s), ``saturated`` ((n,) bool: the joints whose total torque was clipped to
     its limit in the last substep), ``saturated_substeps`` (how many substeps of this step had a joint at its
     limit), and on a terminal step ``failure`` (the cause). ``reset`` returns ``info["human"]`` (a summary of
     the drawn person) and ``info["task"]``; the full draws are ``env.unwrapped.human.params`` and
@@ -123,13 +125,21 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     raises for numerical reasons; only bad input (a wrong action shape, NaN actions) raises ``ValueError``.
     ### Truncation
     The env truncates itself (``truncated=True``) when the simulated time reaches ``episode_duration``
-    (10 s). ``ExoArm-v0`` is registered with ``max_episode_steps=1000`` = 10 s / (10 × 0.001 s); if you change
-    ``frame_skip`` or ``timestep`` pass ``max_episode_steps`` too, e.g.
-    ``gym.make("ExoArm-v0", frame_skip=1, max_episode_steps=10_000)``.
+    (10 s: 1000 steps at the default 100 Hz, 10 000 at ``frame_skip=1``). That is the one source of the episode
+    length: the ids are registered without ``max_episode_steps``, so changing ``frame_skip`` or ``timestep``
+    needs nothing else.
+
+    ## Other arms
+    ``xml_file`` may be any fixed-base serial chain of hinge joints with one torque motor per joint (with a
+    ctrlrange or forcerange), joint ranges and a ``handle`` site on the last link; ``ArmSpec.from_model`` checks
+    all of it at once and lists every problem in one ``ValueError`` (``scripts/verify_model.py`` too). The
+    wearer's arm loads the bodies ``human_upper_arm``/``human_forearm``/``human_hand`` if the model has them
+    (or those named in ``human_options={"payload_bodies": {...}}``); with none, there is no payload and the
+    handle wrench is still applied.
 
     ## Low-level controller
     ``low_level_controller`` (``exo_gym.low_level.LowLevelController``): an object with ``reset()`` and
-    ``torque(observation) -> (7,) N·m``. At every physics substep the env builds the current observation,
+    ``torque(observation) -> (n,) N·m``. At every physics substep the env builds the current observation,
     calls ``torque``, adds the action torque, clips the sum to the limits, writes ``data.ctrl`` and steps
     MuJoCo once; the human wrench is also recomputed every substep. ``reset()`` is called at the end of
     ``env.reset()``. With ``residual_scale`` the action is a residual: ``ExoArmEnv(low_level_controller=vdc,
@@ -218,7 +228,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             callable(getattr(low_level_controller, "torque", None))
             and callable(getattr(low_level_controller, "reset", None))
         ):
-            raise ValueError("low_level_controller must have reset() and torque(observation) -> (7,) N·m")
+            raise ValueError("low_level_controller must have reset() and torque(observation) -> (n,) N·m")
         self._ll_takes_action = low_level_controller is not None and _accepts_action_torque(low_level_controller)
         try:
             human_config = HumanConfig(**(human_options or {}))
@@ -240,42 +250,38 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         self.low_level_controller = low_level_controller
         self.residual_scale = None if residual_scale is None else float(residual_scale)
 
-        observation_space = Box(low=-np.inf, high=np.inf, shape=(OBS_LAYOUT.size,), dtype=np.float64)
+        path = resolve_xml(xml_file)
         MujocoEnv.__init__(
             self,
-            resolve_xml(xml_file),
+            path,
             int(frame_skip),
-            observation_space=observation_space,
+            observation_space=None,  # sized from the arm below
             default_camera_config=default_camera_config,
             **kwargs,
         )
         self.model.opt.timestep = float(timestep)
-        if self.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
-            raise ValueError(
-                "the RK4 integrator is not supported: the env steps with mj_step1/mj_step2 (to apply the low-level "
-                "controller and the human wrench every substep), which MuJoCo runs as Euler; use Euler or implicit"
-            )
+        # every requirement of the model at once, in one error (docs/design.md §4)
+        self.arm = ArmSpec.from_model(self.model, payload_bodies=human_config.payload_bodies, source=path)
+        n = self.arm.n
+        self.obs_layout = ObservationLayout(n)
+        self.observation_space = Box(low=-np.inf, high=np.inf, shape=(self.obs_layout.size,), dtype=np.float64)
         self.metadata = {
             "render_modes": ["human", "rgb_array", "depth_array", "rgbd_tuple"],
             "render_fps": int(np.round(1.0 / self.dt)),
         }
-        self.observation_structure = dict(OBSERVATION_STRUCTURE)
-
-        self.arm = arm_info(self.model)
-        if self.model.nu != 7 or self.model.nq != 7 or self.model.nv != 7:
-            raise ValueError(f"ExoArmEnv needs a 7-joint, 7-actuator model, got nq={self.model.nq}, nu={self.model.nu}")
+        self.observation_structure = self.obs_layout.structure()
         self.torque_limits = self.arm.torque_limits
         self._action_scale = self.torque_limits * (1.0 if self.residual_scale is None else self.residual_scale)
         self._site = self.arm.site_id
         self._site_body = self.arm.site_body_id
         self._n_episode_substeps = int(round(self._episode_duration / float(timestep)))
 
-        self.task = PoseTrackingTask(self.model, self._site, task_config)
-        self.human = Human(self.model, human, human_config)
+        self.task = PoseTrackingTask(self.model, self._site, task_config, spec=self.arm)
+        self.human = Human(self.model, human, human_config, spec=self.arm)
 
         self._vel6 = np.zeros(6)
-        self._zero7 = np.zeros(7)
-        self._last_obs = np.zeros(OBS_LAYOUT.size)
+        self._zero_n = np.zeros(n)
+        self._last_obs = np.zeros(self.obs_layout.size)
         self._clear_episode_state()
 
     def _clear_episode_state(self) -> None:
@@ -283,10 +289,11 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         self._nsub = 0
         self._diverged = False
         self._failure = ""
+        n = self.model.nu
         self._human_wrench = np.zeros(6)
-        self._torque = np.zeros(7)
-        self._ll_torque = np.zeros(7)
-        self._saturated = np.zeros(7, dtype=bool)
+        self._torque = np.zeros(n)
+        self._ll_torque = np.zeros(n)
+        self._saturated = np.zeros(n, dtype=bool)
         self._saturated_substeps = 0
 
     # ------------------------------------------------------------------------------------------------
@@ -382,7 +389,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             if ll is None:
                 return False
         else:
-            ll = self._zero7
+            ll = self._zero_n
         wanted = ll + action_torque
         total = np.clip(wanted, -self.torque_limits, self.torque_limits)
         self._saturated = total != wanted
@@ -443,8 +450,8 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         return obs, reward, terminated, truncated, info
 
     def _reward(self, obs: np.ndarray, a: np.ndarray) -> tuple[float, dict[str, Any]]:
-        e_p = obs[OBS_LAYOUT.pos_error]
-        e_o = obs[OBS_LAYOUT.ori_error]
+        e_p = obs[self.obs_layout.pos_error]
+        e_o = obs[self.obs_layout.ori_error]
         pos_err = float(np.linalg.norm(e_p))
         eo = float(np.linalg.norm(e_o))
         ori_err = 2.0 * float(np.arcsin(min(1.0, eo)))

@@ -11,7 +11,7 @@ import numpy as np
 
 from controllers.errors import NUMERICAL_ERRORS
 from exo_gym.experiments.metrics import EpisodeLog
-from exo_gym.observation import OBS_LAYOUT
+from exo_gym.observation import OBS_LAYOUT, ObservationLayout
 
 
 def run_episode(
@@ -28,7 +28,8 @@ def run_episode(
     truncation or ``max_steps``.
     """
     obs, reset_info = env.reset(seed=int(seed))
-    L = OBS_LAYOUT
+    base = getattr(env, "unwrapped", env)
+    L: ObservationLayout = getattr(base, "obs_layout", OBS_LAYOUT)
     rec: dict[str, list] = {k: [] for k in ("t", "dt", "pe", "oe", "exyz", "eo", "pd", "p", "tau", "w", "eig", "sat")}
     unstable = False
     failure = ""
@@ -76,7 +77,7 @@ def run_episode(
         pos_error_xyz=arr("exyz", (3,)),
         desired_pos=arr("pd", (3,)),
         actual_pos=arr("p", (3,)),
-        torque=arr("tau", (7,)),
+        torque=arr("tau", (L.n,)),
         human_wrench=arr("w", (6,)),
         min_eig_L=arr("eig", ()),
         saturated_substeps=arr("sat", ()),

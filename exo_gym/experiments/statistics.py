@@ -1,0 +1,70 @@
+"""Aggregate statistics over training seeds: the interquartile mean (IQM), a stratified-bootstrap confidence
+interval and performance profiles, after Agarwal et al. (2021), *Deep RL at the edge of the statistical
+precipice* (the ``rliable`` library).
+
+``rliable`` 1.2.0 does not import with the pinned stack here (its dependency ``arch`` 7.2 fails against
+pandas 3), so the three estimators are implemented with numpy, seeded, and tested against brute-force
+computations (``tests/test_statistics.py``).
+
+Scores come as a matrix ``(runs, tasks)``: here a run is a training seed and a task one held-out episode.
+The stratified bootstrap resamples the runs with replacement *within each task* (each column on its own),
+which keeps every task in every replicate, as rliable's ``StratifiedBootstrap`` does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _scores(scores: np.ndarray) -> np.ndarray:
+    x = np.asarray(scores, dtype=float)
+    if x.ndim != 2 or x.shape[0] < 1 or x.shape[1] < 1:
+        raise ValueError(f"scores must be a (runs, tasks) matrix with at least one of each, got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("scores must be finite")
+    return x
+
+
+def iqm(scores: np.ndarray) -> float:
+    """Interquartile mean of all entries: the mean of the middle 50 % of the sorted values.
+
+    With N values the lowest and highest N/4 are dropped, fractional parts weighted (the 25 %-trimmed mean of
+    ``scipy.stats.trim_mean`` when N is a multiple of 4, and its continuous generalisation otherwise: each
+    sorted value x_(k) (k = 0 … N−1) gets the weight of the overlap of [k, k+1] with [N/4, 3N/4])."""
+    x = np.sort(_scores(np.atleast_2d(scores)).ravel())
+    n = x.size
+    lo, hi = 0.25 * n, 0.75 * n
+    k = np.arange(n)
+    w = np.clip(np.minimum(k + 1, hi) - np.maximum(k, lo), 0.0, 1.0)
+    return float(np.dot(w, x) / w.sum())
+
+
+def stratified_bootstrap_ci(
+    scores: np.ndarray, statistic=iqm, *, reps: int = 2000, confidence: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """(point estimate, lower, upper): ``statistic`` of ``scores`` (runs, tasks) and the percentile interval of
+    its stratified-bootstrap distribution (``reps`` replicates, each task's runs resampled with replacement,
+    from ``numpy.random.default_rng(seed)``)."""
+    x = _scores(scores)
+    if reps < 1:
+        raise ValueError(f"reps must be >= 1, got {reps}")
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must be in (0, 1), got {confidence}")
+    rng = np.random.default_rng(seed)
+    runs, tasks = x.shape
+    cols = np.arange(tasks)
+    stats = np.empty(reps)
+    for r in range(reps):
+        idx = rng.integers(0, runs, size=(runs, tasks))
+        stats[r] = statistic(x[idx, cols])
+    alpha = 0.5 * (1.0 - confidence)
+    lo, hi = np.percentile(stats, [100.0 * alpha, 100.0 * (1.0 - alpha)])
+    return float(statistic(x)), float(lo), float(hi)
+
+
+def performance_profile(scores: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """Fraction of all (run, task) scores above each threshold τ (the run-score distribution, rliable's
+    ``create_performance_profile`` with ``score > τ``)."""
+    x = _scores(np.atleast_2d(scores)).ravel()
+    t = np.asarray(thresholds, dtype=float)
+    return np.mean(x[None, :] > t[:, None], axis=1)
