@@ -87,7 +87,7 @@ def zero_residual_on_eval_episodes(cfg: TrainConfig) -> dict[str, float]:
 
     class ZeroResidual:
         def predict(self, obs, state=None, episode_start=None, deterministic=True):
-            return np.zeros((len(obs), 7), dtype=np.float32), state
+            return np.zeros((len(obs), *env.action_space.shape), dtype=np.float32), state
 
     env = make_vec_env(ENV_IDS["vdc-nal"], 1, EVAL_CALLBACK_SEED_OFFSET + cfg.seed, cfg.env_kwargs)
     env.seed(EVAL_CALLBACK_SEED_OFFSET + cfg.seed)

@@ -31,7 +31,9 @@ class TaskConfig:
     move_time_range: tuple[float, float] = (1.5, 3.0)
     hold_time_range: tuple[float, float] = (0.2, 0.8)
     max_joint_step_deg: float = 35.0
-    min_forward_x: float = 0.10  # every waypoint's handle is at least this far in front of the shoulder (m)
+    # every waypoint's handle is at least this far in front of the shoulder (m); None: no such constraint (the
+    # env's default for arms other than the bundled exo, whose workspace has no "front of the shoulder")
+    min_forward_x: float | None = 0.10
     shoulder_pos: tuple[float, float, float] = (0.0, 0.0, 1.4)
 
     def __post_init__(self) -> None:
@@ -87,6 +89,8 @@ class PoseTrackingTask:
                 q = rng.uniform(lo, hi)
             else:
                 q = np.clip(previous + rng.uniform(-step, step, size=lo.shape), lo, hi)
+            if self.config.min_forward_x is None:
+                return q
             pos, _ = self.handle_pose(q)
             if pos[0] - self.config.shoulder_pos[0] >= self.config.min_forward_x:
                 return q

@@ -16,7 +16,7 @@ from controllers.errors import NUMERICAL_ERRORS
 from controllers.rotations import orientation_error, quat_from_mat
 from exo_gym.human import HUMAN_MODES, Human, HumanConfig
 from exo_gym.low_level import LowLevelController
-from exo_gym.model import EXO_ARM_XML, ArmSpec, resolve_xml
+from exo_gym.model import EXO_ARM_XML, EXO_JOINT_NAMES, ArmSpec, resolve_xml
 from exo_gym.observation import ObservationLayout
 from exo_gym.scene import SceneDecorations
 from exo_gym.task import PoseTrackingTask, TaskConfig
@@ -232,7 +232,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         self._ll_takes_action = low_level_controller is not None and _accepts_action_torque(low_level_controller)
         try:
             human_config = HumanConfig(**(human_options or {}))
-            task_config = TaskConfig(episode_duration=float(episode_duration), **(task_options or {}))
+            TaskConfig(episode_duration=float(episode_duration), **(task_options or {}))  # checked before loading
         except TypeError as e:  # an unknown key, or a value of the wrong type inside the config checks
             raise ValueError(
                 f"invalid or unknown human_options/task_options ({e}); see exo_gym.human.HumanConfig and "
@@ -263,6 +263,10 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         # every requirement of the model at once, in one error (docs/design.md §4)
         self.arm = ArmSpec.from_model(self.model, payload_bodies=human_config.payload_bodies, source=path)
         n = self.arm.n
+        task_kwargs = dict(task_options or {})
+        if self.arm.joint_names != EXO_JOINT_NAMES[:n]:  # "in front of the shoulder": the exo arms (7- and 5-DoF)
+            task_kwargs.setdefault("min_forward_x", None)
+        task_config = TaskConfig(episode_duration=float(episode_duration), **task_kwargs)
         self.obs_layout = ObservationLayout(n)
         self.observation_space = Box(low=-np.inf, high=np.inf, shape=(self.obs_layout.size,), dtype=np.float64)
         self.metadata = {

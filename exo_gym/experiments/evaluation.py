@@ -42,10 +42,12 @@ def evaluate_controllers(
     progress: bool = True,
     logs_out: dict[str, list[EpisodeLog]] | None = None,
     controller_kwargs: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Evaluate each controller on the held-out seeds seed, seed+1, …, seed+episodes−1 (the same for all).
 
     Returns {name: summary} (see ``summarize``); ``logs_out`` (a dict) receives {name: [EpisodeLog, …]}.
+    ``env_kwargs``: more ExoArmResidual-v0 arguments (e.g. ``xml_file`` for another arm, ``task_options``).
     """
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
@@ -64,6 +66,7 @@ def evaluate_controllers(
             human_options=human_options,
             backend=backend,
             controller_kwargs=controller_kwargs,
+            **(env_kwargs or {}),
         )
         zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
         logs = []
@@ -88,6 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--human", choices=("intent", "passive", "none"), default="intent", help="wearer model")
     p.add_argument("--controllers", nargs="+", default=list(CONTROLLER_NAMES), choices=CONTROLLER_NAMES)
     p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument(
+        "--xml-file", default=None, metavar="PATH",
+        help="another arm's MJCF (any serial hinge chain with torque motors and a 'handle' site; default: the bundled "
+             "7-DoF exo)",
+    )  # fmt: skip
     p.add_argument(
         "--backend", choices=("auto", "fast", "reference"), default="auto",
         help="VDC backend: the numba kernel where it implements the law (auto), always numba, or numpy"
@@ -181,6 +189,7 @@ def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]
         human=args.human,
         episode_duration=args.duration,
         backend=backend,
+        env_kwargs={"xml_file": args.xml_file} if getattr(args, "xml_file", None) else None,
         progress=not args.no_progress,
         logs_out=logs,
     )
@@ -196,6 +205,7 @@ def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]
         "seed": args.seed,
         "human": args.human,
         "duration_s": args.duration,
+        "xml_file": getattr(args, "xml_file", None),
         "backend": backend,
         "wall_time_s": wall,
         "controllers": list(args.controllers),
