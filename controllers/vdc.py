@@ -182,13 +182,18 @@ class VDCController(TuningCount):
         return estimate_failure(self.chain.joint_names, self.last.min_eig_L, self.phi_hat, self.last.motor_inertia)
 
     def compute(
-        self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget, torque_offset: np.ndarray | None = None
-    ) -> np.ndarray:
-        """Task-space control: CLIK then VDC. Returns the joint torques (n,) and adapts."""
+        self, q: np.ndarray, qd: np.ndarray, target: CartesianTarget, torque_offset: np.ndarray | None = None,
+        ee_wrench: np.ndarray | None = None,
+    ) -> np.ndarray:  # fmt: skip
+        """Task-space control: CLIK then VDC. Returns the joint torques (n,) and adapts.
+
+        ``ee_wrench`` (6,): the required end-effector wrench ᵀⁿF_r in {T_n} (force, then moment about the origin
+        of {T_n}), the wrench the robot must exert ON its environment at the tool, which starts the backward
+        recursion (eq. 41 at the last cutting point); None: zero, as in the paper's experiment (no sensor)."""
         q = self.chain.check_q(q, "q")
         qd = self.chain.check_q(qd, "qd")
         ck = self.clik.compute(q, qd, target)
-        return self._step(q, qd, ck.qd_r, ck.qdd_r, ck, torque_offset)
+        return self._step(q, qd, ck.qd_r, ck.qdd_r, ck, torque_offset, ee_wrench)
 
     def compute_joint(
         self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray,
@@ -205,9 +210,14 @@ class VDCController(TuningCount):
         total = tau if torque_offset is None else tau + self.chain.check_q(torque_offset, "torque_offset")
         return np.abs(total) > self.torque_limits
 
-    def _step(self, q, qd, qd_r, qdd_r, ck: CLIKResult | None, torque_offset: np.ndarray | None) -> np.ndarray:
+    def _step(self, q, qd, qd_r, qdd_r, ck: CLIKResult | None, torque_offset: np.ndarray | None,
+              ee_wrench: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        if ee_wrench is not None:
+            ee_wrench = np.asarray(ee_wrench, dtype=float)
+            if ee_wrench.shape != (6,) or not np.all(np.isfinite(ee_wrench)):
+                raise ValueError(f"ee_wrench must be 6 finite numbers [f; n] in {{T_n}}, got {ee_wrench}")
         rec = vdc_recursion(
-            self.chain, q, qd, qd_r, qdd_r, self.phi_hat, self.motor_inertia_hat, self.K_B, self.k_a
+            self.chain, q, qd, qd_r, qdd_r, self.phi_hat, self.motor_inertia_hat, self.K_B, self.k_a, ee_wrench
         )
         saturated = self._saturated(rec.tau, torque_offset)
         adapt = not (self.law.freeze_when_saturated and bool(np.any(saturated)))
