@@ -7,14 +7,14 @@ adaptation signal once per step:
 - rigid body: s = Wᵀ (V_r − V) (paper eq. 10, with the 10-column regressor W of eq. 15);
 - motor:      s = [q̈_r (q̇_r − q̇)] (the 1×1 case of eqs. 47–48, W_a = q̈_r).
 
-Sign convention (DESIGN.md §3): with φ̃ = φ̂ − φ every law makes the derivative of its accompanying function
+Sign convention (docs/design.md §3): with φ̃ = φ̂ − φ every law makes the derivative of its accompanying function
 equal to φ̃ᵀ s, cancelling the −φ̃ᵀ s of the control law (eqs. 27–31).
 
 Laws
 ----
 ``NaturalAdaptationLaw`` (eqs. 29–31, 48): dL̂/dt = (1/γ) L̂ S L̂ on the pseudo-inertia L̂ = f(φ̂) (eq. 16),
 S = ``gradient_matrix(s)`` the symmetric matrix with tr(f(φ) S) = φᵀ s. The discrete step is the exponential
-map of DESIGN.md §3, K = chol(L̂), (d, U) = eigh(Kᵀ S K), L̂⁺ = K U diag(exp(c d)) Uᵀ Kᵀ, c = dt/γ, which
+map of docs/design.md §3, K = chol(L̂), (d, U) = eigh(Kᵀ S K), L̂⁺ = K U diag(exp(c d)) Uᵀ Kᵀ, c = dt/γ, which
 keeps L̂ ≻ 0 (physical consistency) for any step, unlike explicit Euler. One γ for all rigid bodies, γ_a for
 the motors. The dimensionless step κ = c·max|d| is reported; keep it ≲ 0.1 by raising γ. A RuntimeWarning is
 issued (once per estimator) when κ > 1; the step is never clamped, which would break the cancellation.
@@ -123,7 +123,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def nal_exp_step(L: np.ndarray, S: np.ndarray, c: float) -> tuple[np.ndarray, float]:
-    """One exponential-map step of the NAL (eq. 31), DESIGN.md §3.
+    """One exponential-map step of the NAL (eq. 31), docs/design.md §3.
 
     dL/dt = (1/γ) L S L integrated over dt with L = K Kᵀ frozen in the congruence: L⁺ = K exp(c KᵀSK) Kᵀ,
     c = dt/γ. Agrees with explicit Euler L + c L S L to O(c²) and is ≻ 0 for every c. Returns (L⁺, κ),
@@ -276,7 +276,7 @@ class _NALBodyEstimator(Estimator):
     """L̂ (4×4) updated by the exponential map of dL̂/dt = (1/γ) L̂ S L̂ (eq. 31); φ̂ = f⁻¹(L̂) (eq. 18).
 
     L̂ is kept as L̂ = F Fᵀ with F updated by ``nal_exp_step_factor`` (F0 = chol(L̂0)); mathematically the
-    DESIGN.md §3 step with K = chol(L̂), numerically PD by construction.
+    docs/design.md §3 step with K = chol(L̂), numerically PD by construction.
     """
 
     def __init__(self, phi0: np.ndarray, gamma: float) -> None:

@@ -2,7 +2,7 @@
 
 Any MJCF serial chain of hinge joints on a fixed base is supported: one hinge per moving body, each body
 the child of the previous one; bodies without joints are rigidly attached to their parent and their
-inertia is merged into it (pseudo-inertias add after a change of frame, DESIGN.md §3), which is how the
+inertia is merged into it (pseudo-inertias add after a change of frame, docs/design.md §3), which is how the
 wearer's arm segments and a handle end up in the exoskeleton's link parameters.
 """
 
@@ -151,18 +151,6 @@ def motor_inertias(model: Any) -> np.ndarray:
     """The joints' rotor inertias: MuJoCo's ``dof_armature`` (the I_m of eq. 46)."""
     _chain_bodies(model)
     return np.array(model.dof_armature, dtype=float).copy()
-
-
-def torque_limits(model: Any) -> np.ndarray:
-    """|τ|max per joint from the actuators' ctrlrange × gear (joint-transmission actuators)."""
-    _chain_bodies(model)
-    lim = np.full(model.njnt, np.inf)
-    for a in range(model.nu):
-        j = int(model.actuator_trnid[a, 0])
-        gear = abs(float(model.actuator_gear[a, 0]))
-        if model.actuator_ctrllimited[a]:
-            lim[j] = gear * float(np.max(np.abs(model.actuator_ctrlrange[a])))
-    return lim
 
 
 def max_rel_error_vs_mj_inverse(model: Any, n_states: int = 50, seed: int = 0, ee_site: str | None = None) -> float:

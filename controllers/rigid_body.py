@@ -1,4 +1,4 @@
-"""Rigid-body algebra of VDC in the 10-parameter (natural) form, paper Sec. II-B and DESIGN.md §3.
+"""Rigid-body algebra of VDC in the 10-parameter (natural) form, paper Sec. II-B and docs/design.md §3.
 
 Conventions (one body frame {A}): V = [v; ω], F = [f; n] with n about the origin of {A};
 φ = [m, hx, hy, hz, Īxx, Īyy, Īzz, Īxy, Īyz, Īxz] with h = m r (r the CoM in {A}) and Ī the inertia
@@ -126,7 +126,7 @@ def spatial_mass_matrix(phi: np.ndarray) -> np.ndarray:
 
 
 def coriolis_matrix(phi: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """Skew-symmetric Coriolis/centrifugal matrix C(ω) (DESIGN.md §3; deviates from the printed eq. 14)."""
+    """Skew-symmetric Coriolis/centrifugal matrix C(ω) (docs/design.md §3; deviates from the printed eq. 14)."""
     wx = skew(omega)
     hx = skew(phi[1:4])
     I_bar = inertia_from_phi(phi)

@@ -12,29 +12,32 @@ arm (2–6 kg drawn per episode) and intent force are what adaptation has to cop
 from __future__ import annotations
 
 import copy
+import inspect
 from collections.abc import Callable
 from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 
-from controllers.adaptation import DEFAULT_BOX_RATIO
+from controllers.adaptation import DEFAULT_BOX_RATIO, FixedLaw, ProjectionLaw
 from controllers.baselines import ComputedTorqueController, PDGravityController
 from controllers.chain import Chain
 from controllers.clik import CLIK
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
-from controllers.registry import BACKENDS, make_law, make_vdc
+from controllers.registry import BACKENDS, LAWS, make_law, make_vdc
 from controllers.trajectory import CartesianTarget
 from exo_gym.model import HANDLE_SITE, ArmSpec, payload_bodies_of
 from exo_gym.observation import ObservationLayout
 
-VDC_LAWS: dict[str, str] = {
-    "vdc-nal": "nal",
-    "vdc-nal-robust": "nal-robust",
-    "vdc-projection": "projection",
-    "vdc-fixed": "fixed",
-}
-"""VDC controller name → adaptation law name (``controllers.registry.LAWS``)."""
+
+def vdc_laws() -> dict[str, str]:
+    """VDC controller name → adaptation law name: ``"vdc-<law>"`` for every law of ``controllers.registry.LAWS``
+    (read at each call, so a law registered there is a controller here at once)."""
+    return {f"vdc-{law}": law for law in LAWS}
+
+
+VDC_LAWS: dict[str, str] = vdc_laws()
+"""The VDC controllers at import: vdc-nal, vdc-nal-robust, vdc-projection, vdc-fixed."""
 
 BASELINES: dict[str, type] = {"computed-torque": ComputedTorqueController, "pd-gravity": PDGravityController}
 """Non-VDC controller name → class (nominal parameters, no adaptation)."""
@@ -45,15 +48,23 @@ BASELINE_GAINS: dict[str, tuple[str, ...]] = {"computed-torque": ("omega", "zeta
 CONTROLLER_NAMES = (*VDC_LAWS, *BASELINES)
 """Every controller ``make_controller`` builds, in the baseline table's order."""
 
-ADAPTIVE = ("vdc-nal", "vdc-nal-robust", "vdc-projection")
-"""The controllers whose estimates adapt at their sample time (unsafe at a coarse control rate)."""
+def is_adaptive(name: str) -> bool:
+    """Whether controller ``name``'s estimates adapt at its sample time (unsafe at a coarse control rate)."""
+    law = vdc_laws().get(name)
+    return law is not None and LAWS[law] is not FixedLaw
 
 
 def check_controller_name(name: str) -> str:
-    """``name`` if it is one of ``CONTROLLER_NAMES``, else a ValueError listing them."""
-    if name not in CONTROLLER_NAMES:
-        raise ValueError(f"unknown controller {name!r}; choose one of {CONTROLLER_NAMES}")
+    """``name`` if ``make_controller`` builds it, else a ValueError listing the controllers."""
+    if name not in vdc_laws() and name not in BASELINES:
+        raise ValueError(f"unknown controller {name!r}; choose one of {(*vdc_laws(), *BASELINES)}")
     return name
+
+
+def law_gains(law_name: str, offered: dict[str, float]) -> dict[str, float]:
+    """The gains of ``offered`` that the law's constructor takes (by name)."""
+    params = inspect.signature(LAWS[law_name].__init__).parameters
+    return {k: v for k, v in offered.items() if k in params}
 
 PAPER_GAINS: dict[str, float] = {"xi": 25.0, "K_B": 1.2, "k_a": 0.1, "gamma": 10.0, "gamma_a": 10.0}
 """The paper's exoskeleton gains (Sec. V): ξ = 25 I₆, K_Bi = 1.2, k_ai = 0.1, γ = γ_a = 10."""
@@ -130,13 +141,13 @@ def make_controller(
     if name in BASELINES:
         return BASELINES[name](chain, phi0, m0, dt=dt, clik=clik, backend="reference" if backend == "reference"
                                else "fast", **baseline_gains)  # fmt: skip
-    law_name = VDC_LAWS[name]
-    nal = {"gamma": gamma, "gamma_a": gamma_a}
-    gains = {"nal": nal, "nal-robust": {**nal, "rho": rho}, "projection": {"rho": projection_rho}}.get(law_name, {})
+    law_name = vdc_laws()[name]
+    is_projection = issubclass(LAWS[law_name], ProjectionLaw)  # its ρ is a gain, the robust law's a box ratio
+    gains = law_gains(law_name, {"gamma": gamma, "gamma_a": gamma_a, "rho": projection_rho if is_projection else rho})
     if torque_limits is None:
         torque_limits = (spec or ArmSpec.from_model(model)).torque_limits
     return make_vdc(chain, phi0, m0, make_law(law_name, **gains), backend=backend, K_B=K_B, k_a=k_a, dt=dt,
-                    clik=clik, adapt_motors=name != "vdc-fixed", torque_limits=torque_limits)  # fmt: skip
+                    clik=clik, adapt_motors=LAWS[law_name] is not FixedLaw, torque_limits=torque_limits)  # fmt: skip
 
 
 def target_from_observation(obs: np.ndarray, layout: ObservationLayout | None = None) -> CartesianTarget:
@@ -235,7 +246,7 @@ class ControllerPolicy:
         base = env.unwrapped
         kwargs.setdefault("dt", base.dt)  # one control step per env step: frame_skip × timestep
         physics_dt = float(base.model.opt.timestep)
-        if name in ADAPTIVE and kwargs["dt"] > 1.5 * physics_dt and not allow_coarse_adaptation:
+        if is_adaptive(name) and kwargs["dt"] > 1.5 * physics_dt and not allow_coarse_adaptation:
             raise ValueError(
                 f"{name} adapts once per env step, here every {kwargs['dt'] * 1e3:g} ms (frame_skip="
                 f"{getattr(base, 'frame_skip', '?')}); at the paper's gains its adaptation steps are far too large "

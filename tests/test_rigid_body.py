@@ -1,4 +1,4 @@
-"""Tests of the rigid-body algebra (controllers/rigid_body.py), DESIGN.md §3 and paper eqs. (2), (14)–(18)."""
+"""Tests of the rigid-body algebra (controllers/rigid_body.py), docs/design.md §3 and paper eqs. (2), (14)–(18)."""
 
 from __future__ import annotations
 
@@ -139,7 +139,7 @@ def test_trace_identity_unit_vectors(k: int) -> None:
 
 
 def test_gradient_matrix_entries() -> None:
-    """Explicit entries (DESIGN §3): ½ on the h block and the products, sums on the diagonal."""
+    """Explicit entries (docs/design.md §3): ½ on the h block and the products, sums on the diagonal."""
     s = np.arange(1.0, 11.0)  # s_m=1, s_h=(2,3,4), s_xx=5, s_yy=6, s_zz=7, s_xy=8, s_yz=9, s_xz=10
     S = gradient_matrix(s)
     assert S[3, 3] == 1.0
