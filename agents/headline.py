@@ -88,6 +88,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-train", action="store_true", help="re-evaluate the agents already in OUT/runs/")
     p.add_argument("--force", action="store_true", help="retrain over agents already in OUT/runs/")
     p.add_argument("--eval-freq", type=int, default=5000, help="env steps between periodic evaluations")
+    p.add_argument("--seeds", type=int, nargs="+", default=None,
+                   help="several training seeds: one residual agent each (OUT/runs/seed<s>/), the improvement's IQM "
+                        "with a 95%% stratified-bootstrap CI against the better of paper-gain and tuned VDC-NAL "
+                        "(agents.headline_seeds); replaces --seed")  # fmt: skip
+    p.add_argument("--no-scratch", action="store_true", help="with --seeds: train no from-scratch agents")
+    p.add_argument("--tuned", default="results/tuning", help="with --seeds: directory of the tuned gains (TARGET.json)")
     return p
 
 
@@ -111,6 +117,13 @@ def _check_args(p: argparse.ArgumentParser, args: argparse.Namespace, runs: dict
 def main(argv: list[str] | None = None) -> int:
     p = build_parser()
     args = p.parse_args(argv)
+    if args.seeds is not None:
+        for name in ("timesteps", "episodes", "eval_freq"):
+            if getattr(args, name) < 1:
+                p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+        from agents import headline_seeds
+
+        return headline_seeds.run(p, args)
     out = Path(args.out)
     runs = {
         f"residual-{args.algo}": out / "runs" / f"{args.algo}_residual",

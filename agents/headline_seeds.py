@@ -1,0 +1,177 @@
+"""The headline over N training seeds (``scripts/headline_residual.py --seeds 0 1 2 3 4``): residual agents, one
+per seed, against VDC-NAL at the paper's gains, the robust law, and the tuned classical baselines
+(``results/tuning/*.json``), on the same held-out episodes; the improvement's interquartile mean with a 95 %
+stratified-bootstrap confidence interval (``exo_gym.experiments.statistics``) and a performance profile.
+
+Scores: for training seed s and held-out episode e, the position-RMSE improvement of the residual agent over the
+reference row, 100 (b_e − r_se) / b_e in %, b_e the reference's RMSE on the same episode. The reference is the
+better (lower mean position RMSE) of the VDC-NAL rows: paper gains (``vdc-nal``, ``vdc-nal-robust``) and tuned
+gains. The bootstrap resamples seeds within each episode (runs × tasks = seeds × episodes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+VDC_NAL_ROWS = ("vdc-nal", "vdc-nal-robust", "vdc-nal (tuned)", "vdc-nal-robust (tuned)")
+"""The rows the claim's reference is chosen from (the better of paper-gain and tuned VDC-NAL)."""
+
+CLASSICAL = ("vdc-nal", "vdc-nal-robust", "pd-gravity")
+TUNED = ("vdc-nal", "vdc-nal-robust", "pd-gravity")
+
+
+def seed_runs(out: Path, algo: str, seeds: list[int], scratch: bool) -> dict[tuple[int, str], Path]:
+    """{(seed, kind): run dir}, kind "residual" or "scratch": OUT/runs/seed<s>/<algo>_<kind>."""
+    kinds = ("residual", "scratch") if scratch else ("residual",)
+    return {(s, k): out / "runs" / f"seed{s}" / f"{algo}_{k}" for s in seeds for k in kinds}
+
+
+def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+    """The classical controllers at their default gains and, where ``TUNING_DIR/<target>.json`` exists, tuned."""
+    from exo_gym.experiments.evaluation import evaluate_controllers
+    from exo_gym.experiments.tuning import controller_kwargs
+
+    rows = evaluate_controllers(list(CLASSICAL), episodes=args.episodes, seed=args.eval_seed, human=args.human,
+                                progress=False)  # fmt: skip
+    for target in TUNED:
+        f = Path(args.tuned) / f"{target}.json"
+        if not f.exists():
+            continue
+        report = json.loads(f.read_text())
+        kw = controller_kwargs(target, report["best_params"])
+        r = evaluate_controllers([target], episodes=args.episodes, seed=args.eval_seed, human=args.human,
+                                 progress=False, controller_kwargs=kw)[target]  # fmt: skip
+        r["tuned_gains"] = kw
+        r["tuning_report"] = str(f)
+        rows[f"{target} (tuned)"] = r
+    return rows
+
+
+def per_episode(summary: dict[str, Any], key: str = "pos_rmse_mm") -> np.ndarray:
+    return np.array([m[key] for m in summary["per_episode"]], dtype=float)
+
+
+def improvement_scores(agents: dict[int, dict[str, Any]], ref: dict[str, Any], key: str) -> np.ndarray:
+    """(seeds, episodes) improvement in % of each agent over ``ref`` on each episode (positive: lower error)."""
+    b = per_episode(ref, key)
+    return np.array([100.0 * (b - per_episode(agents[s], key)) / b for s in sorted(agents)])
+
+
+def interval(scores: np.ndarray, seed: int = 0) -> dict[str, Any]:
+    from exo_gym.experiments.statistics import iqm, stratified_bootstrap_ci
+
+    est, lo, hi = stratified_bootstrap_ci(scores, iqm, reps=5000, confidence=0.95, seed=seed)
+    return {"iqm": est, "ci95": [lo, hi], "mean": float(np.mean(scores)),
+            "per_seed_mean": np.mean(scores, axis=1).tolist(), "scores": scores.tolist()}  # fmt: skip
+
+
+def profile_plot(rows: dict[str, dict[str, Any]], agents: dict[int, dict[str, Any]], path: Path) -> None:
+    """Performance profile: fraction of episodes (all seeds pooled for the agent) with position RMSE below τ."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from exo_gym.experiments.statistics import performance_profile
+
+    agent = np.concatenate([per_episode(agents[s]) for s in sorted(agents)])[None, :]
+    series = {f"residual SAC ({len(agents)} seeds)": agent}
+    series.update({k: per_episode(v)[None, :] for k, v in rows.items()})
+    hi = max(float(np.max(v)) for v in series.values())
+    tau = np.linspace(0.0, 1.05 * hi, 300)
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for label, x in series.items():
+        ax.plot(tau, performance_profile(-x, -tau), lw=2.2 if label.startswith("residual") else 1.2, label=label)
+    ax.set_xlabel("position RMSE τ (mm)")
+    ax.set_ylabel("fraction of held-out episodes with RMSE < τ")
+    ax.set_title("Performance profile (held-out episodes)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """Train (unless --skip-train) one residual agent per seed in ``args.seeds`` (two at a time), evaluate every
+    row on the held-out episodes and write OUT/results.json, OUT/performance_profile.png, OUT/learning_curves.png."""
+    from agents.headline import learning_curves
+    from agents.rundir import holds_run
+
+    out = Path(args.out)
+    runs = seed_runs(out, args.algo, args.seeds, not args.no_scratch)
+    for run_dir in runs.values():
+        if args.skip_train and not (run_dir / "model.zip").exists():
+            p.error(f"--skip-train: {run_dir} holds no trained agent; train first (without --skip-train)")
+        if not args.skip_train and holds_run(run_dir) and not args.force:
+            p.error(f"{run_dir} already holds a training run; pass --force to retrain or --skip-train to re-evaluate")
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    if not args.skip_train:
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+
+        from agents.config import check_hyperparams_file
+        from agents.training import TrainConfig, train
+
+        configs = [TrainConfig(algo=args.algo, base="vdc-nal" if kind == "residual" else "none",
+                               timesteps=args.timesteps, seed=s, out=str(d), eval_freq=args.eval_freq,
+                               env_kwargs={"human": args.human}, progress_bar=False, force=args.force)
+                   for (s, kind), d in runs.items()]  # fmt: skip
+        for c in configs:
+            try:
+                check_hyperparams_file(c.env_id, c.algo, c.hyperparams, c.timesteps, c.n_envs)
+            except ValueError as exc:
+                p.error(str(exc))
+        with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
+            for summary in pool.map(train, configs):
+                print(f"trained {summary['env_id']} seed {summary['config']['seed']}: {summary['num_timesteps']} steps")
+    wall = time.time() - t0
+    from agents.loading import load_agent
+    from exo_gym.experiments.evaluation import evaluate_policy
+    from exo_gym.experiments.reporting import write_json
+
+    t_eval = time.time()
+    rows = classical_rows(args)
+    agents: dict[int, dict[str, Any]] = {}
+    scratch: dict[int, dict[str, Any]] = {}
+    train_s: dict[int, float] = {}
+    for (s, kind), d in runs.items():
+        r = evaluate_policy(load_agent(d), episodes=args.episodes, seed=args.eval_seed, human=args.human)
+        (agents if kind == "residual" else scratch)[s] = r
+        if kind == "residual":
+            train_s[s] = float(json.loads((d / "config.json").read_text()).get("train_wall_s", float("nan")))
+    candidates = [k for k in VDC_NAL_ROWS if k in rows]
+    reference = min(candidates, key=lambda k: rows[k]["pos_rmse_mm_mean"])
+    improvement = {k: {"pos": interval(improvement_scores(agents, rows[k], "pos_rmse_mm")),
+                       "ori": interval(improvement_scores(agents, rows[k], "ori_rmse_deg"))} for k in rows}  # fmt: skip
+    pooled = np.array([per_episode(agents[s]) for s in sorted(agents)])
+    data = {
+        "config": {**vars(args), "seeds": list(args.seeds)},
+        "train_wall_s_per_seed": train_s,
+        "train_wall_s_this_run": wall if not args.skip_train else None,
+        "eval_wall_s": time.time() - t_eval,
+        "reference": reference,
+        "reference_candidates": candidates,
+        "claim": improvement[reference],
+        "improvement_vs": improvement,
+        "residual_pos_rmse_mm": interval(pooled),
+        "rows": rows,
+        "agents": {str(s): v for s, v in agents.items()},
+        "scratch": {str(s): v for s, v in scratch.items()},
+    }
+    write_json(str(out / "results.json"), data)
+    profile_plot(rows, agents, out / "performance_profile.png")
+    learning_curves({f"residual seed {s}": d for (s, kind), d in runs.items() if kind == "residual"},
+                    out / "learning_curves.png")  # fmt: skip
+    c = improvement[reference]["pos"]
+    print(f"reference {reference}: {rows[reference]['pos_rmse_mm_mean']:.2f} mm; residual over {len(agents)} seeds: "
+          f"IQM improvement {c['iqm']:+.1f} % (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f} %)")  # fmt: skip
+    print(f"wrote {out / 'results.json'}")
+    return 0

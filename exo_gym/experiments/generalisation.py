@@ -1,0 +1,139 @@
+"""Generalisation: a residual agent trained on the default person, evaluated on people it was not trained with,
+against its low-level controller alone (and VDC-NAL at the paper's gains) on the same episodes.
+
+``CONDITIONS`` are the held-out people: the other intent models (lead, reach, random), body masses and arm
+stiffnesses outside the training ranges (``exo_gym.human.config.HumanConfig``: body mass 47–100 kg, K_h
+100–1000 N/m), and the payload only (``human="passive"``). Every row of one condition runs the same held-out
+seeds (0, 1, …), so the person and the task of episode k are the same for the agent and the controllers.
+
+A trained agent comes in as a policy with ``env_id``/``env_kwargs`` (``agents.load_agent``); this module imports
+nothing of ``agents``. ``scripts/generalise.py`` is the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+CONDITIONS: dict[str, dict[str, Any]] = {
+    "default (follow, trained on)": {"human": "intent", "human_options": None},
+    "lead intent": {"human": "intent", "human_options": {"intent": "lead"}},
+    "reach intent": {"human": "intent", "human_options": {"intent": "reach"}},
+    "random intent": {"human": "intent", "human_options": {"intent": "random"}},
+    "light person (30–47 kg)": {"human": "intent", "human_options": {"body_mass_range": (30.0, 47.0)}},
+    "heavy person (100–130 kg)": {"human": "intent", "human_options": {"body_mass_range": (100.0, 130.0)}},
+    "compliant arm (K_h 30–100 N/m)": {"human": "intent", "human_options": {"stiffness_range": (30.0, 100.0)}},
+    "stiff arm (K_h 1000–2000 N/m)": {"human": "intent", "human_options": {"stiffness_range": (1000.0, 2000.0)}},
+    "payload only (passive)": {"human": "passive", "human_options": None},
+}
+"""Condition label → the env's ``human`` and ``human_options``."""
+
+
+@dataclass
+class _Rehomed:
+    """An agent evaluated on its own env with other env kwargs (the person of a condition)."""
+
+    agent: Any
+    env_kwargs: dict[str, Any]
+
+    @property
+    def env_id(self) -> str:
+        return self.agent.env_id
+
+    @property
+    def info(self) -> dict[str, Any]:
+        return self.agent.info
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:  # fmt: skip
+        return self.agent.predict(observation, state, episode_start, deterministic)
+
+
+def evaluate_conditions(
+    agents: Mapping[str, Any],
+    controllers: Sequence[str] = ("vdc-nal-robust", "vdc-nal"),
+    conditions: Mapping[str, Mapping[str, Any]] | None = None,
+    episodes: int = 6,
+    seed: int = 0,
+    episode_duration: float = 10.0,
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """{condition: {row: summary}}: every agent (label → policy) and controller on every condition's episodes."""
+    from exo_gym.experiments.evaluation import evaluate_controllers, evaluate_policy
+
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    conditions = CONDITIONS if conditions is None else conditions
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for label, cond in conditions.items():
+        human, options = cond["human"], cond.get("human_options")
+        rows = evaluate_controllers(list(controllers), episodes=episodes, seed=seed, human=human, human_options=options,
+                                    episode_duration=episode_duration, progress=False)  # fmt: skip
+        for name, agent in agents.items():
+            kw = {**agent.env_kwargs, "human": human, "human_options": options}
+            rows[name] = evaluate_policy(_Rehomed(agent, kw), episodes=episodes, seed=seed,
+                                         episode_duration=episode_duration)  # fmt: skip
+        out[label] = rows
+    return out
+
+
+def change_pct(rows: Mapping[str, Mapping[str, Any]], row: str, reference: str, key: str = "pos_rmse_mm") -> float:
+    """Change of the mean ``key`` of ``row`` against ``reference`` in % (negative: better)."""
+    b = rows[reference][f"{key}_mean"]
+    return 100.0 * (rows[row][f"{key}_mean"] - b) / b
+
+
+def agent_label(run_dir: str) -> str:
+    """"residual (seed3)" for …/seed3/sac_residual, else "residual (<run dir name>)"."""
+    parts = [x for x in run_dir.replace("\\", "/").split("/") if x]
+    tag = parts[-2] if len(parts) >= 2 and parts[-2].startswith("seed") else parts[-1]
+    return f"residual ({tag})"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="generalise.py",
+        description="A residual agent trained on the default person on people it was not trained with (other "
+        "intents, body masses and arm stiffnesses outside the training ranges, payload only), against its "
+        "controller alone on the same held-out episodes. Writes OUT/results.json.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--agent", nargs="+", required=True, metavar="RUN_DIR",
+                   help="trained agents (directories of scripts/train_residual.py runs)")
+    p.add_argument("--episodes", type=int, default=6, help="held-out episodes per condition and row")
+    p.add_argument("--seed", type=int, default=0, help="first held-out seed")
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS), metavar="LABEL",
+                   help="conditions to run")  # fmt: skip
+    p.add_argument("--out", default="results/generalisation", help="output directory")
+    return p
+
+
+def run(args: argparse.Namespace, agents: Mapping[str, Any]) -> dict[str, Any]:
+    """The generalisation table for parsed arguments and loaded agents ({label: agent})."""
+    from exo_gym.experiments.reporting import write_json
+
+    t0 = time.time()
+    conds = {k: CONDITIONS[k] for k in args.conditions}
+    results = evaluate_conditions(agents, conditions=conds, episodes=args.episodes, seed=args.seed,
+                                  episode_duration=args.duration)  # fmt: skip
+    data = {
+        "config": {**vars(args), "conditions": {k: {"human": v["human"], "human_options": v["human_options"]}
+                                                for k, v in conds.items()}},  # fmt: skip
+        "agents": list(agents),
+        "results": results,
+        "wall_s": time.time() - t0,
+    }
+    import os
+
+    write_json(os.path.join(args.out, "results.json"), data)
+    for label, rows in results.items():
+        cells = ", ".join(f"{k} {v['pos_rmse_mm_mean']:.2f} mm / {v['ori_rmse_deg_mean']:.2f}°"
+                          for k, v in rows.items())  # fmt: skip
+        print(f"{label}: {cells}")
+    print(f"wrote {os.path.join(args.out, 'results.json')}")
+    return data

@@ -1,0 +1,101 @@
+"""The handle force, tested: VDC with and without the measured handle wrench as its required end-effector force.
+
+The human ablation of ``exo_gym.experiments.reproduction`` traced the orientation gap to the simulated person's
+lagged translational impedance force at the handle, which VDC ignores (ᵀⁿF_r = 0). Here VDC gets a simulated
+6-axis force/torque sensor at the handle (``exo_gym.sensors.HandleWrenchSensor``, ``exo_gym.handle_force``) and
+uses ᵀⁿF_r = −(reading); the rows are the paper's setting (no sensor), an ideal sensor, a noisy one and a noisy
+one with a per-episode bias, all at the paper's gains on the baseline's held-out episodes.
+
+    python scripts/handle_force.py --out results/handle_force
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+SENSORS: dict[str, dict[str, float] | None] = {
+    "no sensor (paper: F_r = 0)": None,
+    "ideal sensor": {},
+    "noise 0.5 N, 0.02 N·m": {"noise_force": 0.5, "noise_torque": 0.02},
+    "noise + bias 2 N, 0.1 N·m per episode": {"noise_force": 0.5, "noise_torque": 0.02, "bias_force_std": 2.0,
+                                               "bias_torque_std": 0.1},
+}  # fmt: skip
+"""Row label → ``HandleWrenchSensor`` options (None: VDC as in the paper, no sensor)."""
+
+
+def evaluate_sensor(
+    name: str,
+    sensor: Mapping[str, float] | None,
+    episodes: int,
+    seed: int,
+    human: str = "intent",
+    episode_duration: float = 10.0,
+    backend: str = "fast",
+    controller_kwargs: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Summary of controller ``name`` with the sensor (None: without) on the held-out seeds seed, seed+1, …"""
+    from exo_gym.experiments.metrics import summarize
+    from exo_gym.experiments.rollout import make_env, run_episode
+    from exo_gym.handle_force import make_handle_force_env
+    from exo_gym.sensors import HandleWrenchSensor
+
+    if sensor is None:
+        env, ctrl = make_env(name, human=human, episode_duration=episode_duration, controller_kwargs=controller_kwargs)
+    else:
+        env, ctrl = make_handle_force_env(
+            name, HandleWrenchSensor(**sensor), backend=backend, human=human, episode_duration=episode_duration,
+            controller_kwargs=controller_kwargs,
+        )  # fmt: skip
+    zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    logs = [run_episode(env, lambda o: zero, seed + k, min_eig=lambda: ctrl.min_eig_L) for k in range(episodes)]
+    env.close()
+    return summarize(logs, ctrl)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="handle_force.py",
+        description="VDC with a simulated 6-axis F/T sensor at the handle (the measured wrench as its required "
+        "end-effector force) against VDC as in the paper, on the baseline's held-out episodes. Writes "
+        "OUT/results.json.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--controller", default="vdc-nal", choices=("vdc-nal", "vdc-nal-robust"), help="VDC law")
+    p.add_argument("--episodes", type=int, default=6, help="held-out episodes per row")
+    p.add_argument("--seed", type=int, default=0, help="first held-out seed")
+    p.add_argument("--human", choices=("intent", "passive"), default="intent", help="wearer model")
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument("--backend", choices=("fast", "reference"), default="fast",
+                   help="fast: numba VDC plus the exact Jᵀ F term; reference: numpy VDC with ee_wrench (slow)")
+    p.add_argument("--out", default="results/handle_force", help="output directory")
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """``scripts/handle_force.py``."""
+    from exo_gym.experiments.reporting import write_json
+
+    p = build_parser()
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error(f"--episodes must be >= 1, got {args.episodes}")
+    t0 = time.time()
+    results = {label: evaluate_sensor(args.controller, s, args.episodes, args.seed, args.human, args.duration,
+                                      args.backend) for label, s in SENSORS.items()}  # fmt: skip
+    from exo_gym.experiments.reproduction import PAPER_EXO
+
+    data = {"config": vars(args), "sensors": SENSORS, "results": results, "paper_hardware": PAPER_EXO,
+            "wall_s": time.time() - t0}  # fmt: skip
+    write_json(os.path.join(args.out, "results.json"), data)
+    for label, r in results.items():
+        print(f"{label:42s} {r['pos_rmse_mm_mean']:6.2f} ± {r['pos_rmse_mm_std']:.2f} mm  "
+              f"{r['ori_rmse_deg_mean']:5.2f} ± {r['ori_rmse_deg_std']:.2f} deg  "
+              f"RMS force {r['rms_human_force']:.1f} N")
+    print(f"wrote {os.path.join(args.out, 'results.json')}")
+    return data

@@ -1,0 +1,289 @@
+"""Gain search for the classical controllers with Optuna, on tuning episodes only; the winner is then evaluated
+on the baseline's held-out episodes.
+
+A *target* is what a study tunes: a classical controller (``CLASSICAL_TARGETS``: its gains, sampled from
+``SEARCH_SPACES``) or, registered by ``agents.tuning``, the residual SAC agent's hyperparameters. Every
+trial is scored on the tuning episodes ``TUNING_SEED, TUNING_SEED + 1, …`` (never the held-out seeds 0, 1, …
+of the baseline table, nor the RL agents' training or periodic-evaluation seeds) by
+
+    J = position RMSE (mm) + ORI_WEIGHT_MM_PER_DEG × orientation RMSE (deg),
+
+the weighting of the env's reward (−10 ‖e_p‖ − 1 ‖e_o‖ per step in m and rad: 1° costs as much as 1.745 mm),
+mean over the episodes; an unstable episode adds ``UNSTABLE_PENALTY``. After each episode the running mean is
+reported (``trial.report``) so a pruner can stop a hopeless trial early. The first trial of a new study is the
+target's default (the paper's gains for VDC), so the tuned result is never worse on the tuning episodes.
+
+Studies live in an Optuna storage: by default a local SQLite file (``DEFAULT_STORAGE``), so one command works on
+a fresh machine and a second run resumes the study; ``--storage postgresql://user@host/db`` lets any number
+of workers on any number of machines join the same study (Optuna's own mechanism:
+``optuna.create_study(study_name=…, storage=…, load_if_exists=True)``). Samplers are seeded
+(``TPESampler(seed=…)``); give every worker its own ``--seed``.
+
+    python scripts/tune.py --target vdc-nal --trials 30            # tunes, then writes results/tuning/vdc-nal.json
+    python scripts/tune.py --target vdc-nal --trials 0             # only re-evaluates the study's best trial
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from exo_gym.control import PAPER_GAINS
+
+TUNING_SEED = 50_000
+"""First tuning episode seed (the held-out seeds are 0, 1, …; RL training 1000 + 100·s; periodic eval 10 000+)."""
+
+ORI_WEIGHT_MM_PER_DEG = math.radians(1.0) * 1e3 / 10.0
+"""1° of orientation RMSE counts as this many mm of position RMSE (the reward's 10 per m vs 1 per rad)."""
+
+UNSTABLE_PENALTY = 1000.0
+"""Added to J per unstable episode."""
+
+DEFAULT_STORAGE = "sqlite:///runs/tuning/optuna.db"
+"""The embedded default storage (a local file, relative to the working directory; created on first use)."""
+
+# (low, high, log scale) per gain; make_controller's keyword names
+SEARCH_SPACES: dict[str, dict[str, tuple[float, float, bool]]] = {
+    "vdc-nal": {"xi": (5.0, 100.0, True), "K_B": (0.3, 30.0, True), "k_a": (0.01, 10.0, True),
+                "gamma": (1.0, 100.0, True)},
+    "vdc-nal-robust": {"xi": (5.0, 100.0, True), "K_B": (0.3, 30.0, True), "k_a": (0.01, 10.0, True),
+                       "gamma": (1.0, 100.0, True)},
+    "pd-gravity": {"xi": (5.0, 100.0, True), "kp": (30.0, 3000.0, True), "zeta": (0.3, 2.0, False)},
+    "computed-torque": {"xi": (5.0, 100.0, True), "omega": (5.0, 80.0, True), "zeta": (0.3, 2.0, False)},
+}  # fmt: skip
+"""What each classical target tunes. For VDC γ_a = γ (as in the paper), ξ is the CLIK gain of every target."""
+
+DEFAULT_GAINS: dict[str, dict[str, float]] = {
+    "vdc-nal": {k: PAPER_GAINS[k] for k in ("xi", "K_B", "k_a", "gamma")},
+    "vdc-nal-robust": {k: PAPER_GAINS[k] for k in ("xi", "K_B", "k_a", "gamma")},
+    "pd-gravity": {"xi": PAPER_GAINS["xi"], "kp": 300.0, "zeta": 0.7},
+    "computed-torque": {"xi": PAPER_GAINS["xi"], "omega": 20.0, "zeta": 1.0},
+}
+"""The untuned gains (the baseline table's), enqueued as the first trial of a new study."""
+
+CLASSICAL_TARGETS = tuple(SEARCH_SPACES)
+
+
+def controller_kwargs(target: str, params: Mapping[str, float]) -> dict[str, float]:
+    """``make_controller`` keyword arguments for a trial's parameters (γ_a = γ for the VDC targets)."""
+    kw = dict(params)
+    if "gamma" in kw:
+        kw["gamma_a"] = kw["gamma"]
+    return kw
+
+
+def score(summary: Mapping[str, Any]) -> float:
+    """J of one evaluation summary (``exo_gym.experiments.metrics.summarize``)."""
+    j = summary["pos_rmse_mm_mean"] + ORI_WEIGHT_MM_PER_DEG * summary["ori_rmse_deg_mean"]
+    return float(j + UNSTABLE_PENALTY * summary["unstable"])
+
+
+@dataclass
+class Target:
+    """What a study tunes: ``objective(args)`` returns the trial function; ``default`` the first trial's
+    parameters; ``evaluate(params, args)`` the held-out summary of a parameter set."""
+
+    name: str
+    objective: Callable[[argparse.Namespace], Callable[[Any], float]]
+    default: dict[str, Any]
+    evaluate: Callable[[Mapping[str, Any], argparse.Namespace], dict[str, Any]]
+    describe: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def suggest_gains(trial: Any, target: str) -> dict[str, float]:
+    """The trial's gains from ``SEARCH_SPACES[target]``."""
+    return {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in SEARCH_SPACES[target].items()}
+
+
+def evaluate_gains(target: str, params: Mapping[str, float], episodes: int, seed: int, duration: float,
+                   human: str = "intent") -> dict[str, Any]:  # fmt: skip
+    """``evaluate_controllers`` for one classical target with the gains ``params``."""
+    from exo_gym.experiments.evaluation import evaluate_controllers
+
+    kw = controller_kwargs(target, params)
+    return evaluate_controllers([target], episodes=episodes, seed=seed, human=human, episode_duration=duration,
+                                progress=False, controller_kwargs=kw)[target]  # fmt: skip
+
+
+def classical_objective(target: str) -> Callable[[argparse.Namespace], Callable[[Any], float]]:
+    """The trial function of a classical target: J over ``args.episodes`` tuning episodes, reported per episode."""
+
+    def make(args: argparse.Namespace) -> Callable[[Any], float]:
+        import optuna
+
+        def objective(trial: Any) -> float:
+            params = suggest_gains(trial, target)
+            js = []
+            for k in range(args.episodes):
+                s = evaluate_gains(target, params, 1, args.tuning_seed + k, args.duration, args.human)
+                js.append(score(s))
+                trial.report(sum(js) / len(js), k)
+                if trial.should_prune():
+                    raise optuna.TrialPruned()
+            return sum(js) / len(js)
+
+        return objective
+
+    return make
+
+
+TARGETS: dict[str, Target] = {
+    t: Target(t, classical_objective(t), DEFAULT_GAINS[t],
+              lambda p, a, t=t: evaluate_gains(t, p, a.eval_episodes, a.eval_seed, a.duration, a.human),
+              describe=f"{t} gains {sorted(SEARCH_SPACES[t])}")
+    for t in CLASSICAL_TARGETS
+}  # fmt: skip
+"""The registered targets (``agents.tuning`` adds ``residual-sac``)."""
+
+
+def sqlite_parent(storage: str) -> Path | None:
+    """The directory a ``sqlite:///relative/or/absolute`` URL needs, else None."""
+    prefix = "sqlite:///"
+    return Path(storage[len(prefix):]).parent if storage.startswith(prefix) else None
+
+
+def open_study(name: str, storage: str, seed: int, direction: str = "minimize", pruner: Any = None) -> Any:
+    """Create or join the study ``name`` in ``storage`` (``load_if_exists=True``), TPE seeded with ``seed``."""
+    import optuna
+
+    if (parent := sqlite_parent(storage)) is not None:
+        parent.mkdir(parents=True, exist_ok=True)
+    if pruner is None:
+        pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=1)
+    from sqlalchemy.exc import IntegrityError, OperationalError
+
+    for attempt in range(_CREATE_ATTEMPTS):
+        try:
+            return optuna.create_study(study_name=name, storage=storage, load_if_exists=True, direction=direction,
+                                       sampler=optuna.samplers.TPESampler(seed=seed), pruner=pruner)  # fmt: skip
+        except (IntegrityError, OperationalError):
+            # workers starting together on a new database race to create Optuna's tables (or the study row):
+            # the loser's transaction fails, and on the next attempt it finds them
+            if attempt == _CREATE_ATTEMPTS - 1:
+                raise
+            time.sleep(0.5 * (attempt + 1))
+    raise AssertionError("unreachable")
+
+
+_CREATE_ATTEMPTS = 5
+
+
+def trial_records(study: Any) -> list[dict[str, Any]]:
+    """Every trial of the study: number, state, value, parameters, intermediate values."""
+    return [{"number": t.number, "state": t.state.name, "value": t.value, "params": t.params,
+             "intermediate": {str(k): v for k, v in sorted(t.intermediate_values.items())}}
+            for t in study.trials]  # fmt: skip
+
+
+def build_parser(targets: Mapping[str, Target] | None = None) -> argparse.ArgumentParser:
+    targets = TARGETS if targets is None else targets
+    p = argparse.ArgumentParser(
+        prog="tune.py",
+        description="Optuna search of a controller's gains (or the residual agent's hyperparameters) on tuning "
+        f"episodes (seeds {TUNING_SEED}…), then the winner on the held-out episodes (seeds 0…). Studies are kept "
+        "in --storage: a local SQLite file by default (a second run resumes the study); a postgresql:// URL lets "
+        "workers on many machines join one study.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--target", required=True, choices=tuple(targets), help="what to tune")
+    p.add_argument("--trials", type=int, default=30, help="trials this worker runs (0: only report the best)")
+    p.add_argument("--study", default=None, help="study name (default: the target)")
+    p.add_argument("--storage", default=DEFAULT_STORAGE, help="Optuna storage URL (sqlite:///FILE, postgresql://…)")
+    p.add_argument("--seed", type=int, default=0, help="sampler seed (give each parallel worker its own)")
+    p.add_argument("--episodes", type=int, default=4, help="tuning episodes per trial")
+    p.add_argument("--tuning-seed", type=int, default=TUNING_SEED, help="first tuning episode seed")
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument("--human", choices=("intent", "passive", "none"), default="intent", help="wearer model")
+    p.add_argument("--eval-episodes", type=int, default=6, help="held-out episodes for the winner and the default")
+    p.add_argument("--eval-seed", type=int, default=0, help="first held-out seed (the baseline's: 0)")
+    p.add_argument("--out", default="results/tuning", help="directory of TARGET.json (the report)")
+    p.add_argument("--no-report", action="store_true", help="skip the held-out evaluation and the report")
+    p.add_argument("--timesteps", type=int, default=20000, help="residual-sac: training steps per trial")
+    p.add_argument("--eval-every", type=int, default=5000, help="residual-sac: steps between pruning evaluations")
+    return p
+
+
+def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    for name in ("episodes", "eval_episodes", "timesteps", "eval_every"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.trials < 0:
+        p.error(f"--trials must be >= 0, got {args.trials}")
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        p.error(f"--duration must be > 0 s, got {args.duration}")
+    tune, held = range(args.tuning_seed, args.tuning_seed + args.episodes), range(args.eval_seed,
+                                                                             args.eval_seed + args.eval_episodes)
+    if set(tune) & set(held):
+        p.error(f"tuning seeds {tune.start}…{tune.stop - 1} overlap the held-out seeds {held.start}…{held.stop - 1}")
+
+
+def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -> dict[str, Any] | None:
+    """Run ``args.trials`` trials of the study, then (unless ``--no-report``) evaluate its best trial and the
+    target's default on the held-out seeds and write ``OUT/<study>.json``. Returns the report (or None)."""
+    import optuna
+
+    from exo_gym.experiments.reporting import write_json
+
+    target = (TARGETS if targets is None else targets)[args.target]
+    name = args.study or args.target
+    study = open_study(name, args.storage, args.seed)
+    if not study.trials:
+        study.enqueue_trial(target.default, skip_if_exists=True)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    t0 = time.time()
+    if args.trials:
+        study.optimize(target.objective(args), n_trials=args.trials, gc_after_trial=True)
+    tune_s = time.time() - t0
+    done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    print(f"study {name!r} in {args.storage}: {len(study.trials)} trials ({len(done)} complete) "
+          f"this run {args.trials} in {tune_s / 60:.1f} min")  # fmt: skip
+    if args.no_report or not done:
+        return None
+    best = study.best_trial
+    print(f"best trial {best.number}: J = {best.value:.3f}, {best.params}")
+    t1 = time.time()
+    tuned = target.evaluate(best.params, args)
+    default = target.evaluate(target.default, args)
+    report = {
+        "target": args.target,
+        "study": name,
+        "storage": args.storage if args.storage.startswith("sqlite") else "(remote storage)",
+        "objective": f"mean over tuning episodes of pos_rmse_mm + {ORI_WEIGHT_MM_PER_DEG:.4f} * ori_rmse_deg "
+                     f"+ {UNSTABLE_PENALTY:g} per unstable episode",
+        "search_space": {k: list(v) for k, v in SEARCH_SPACES.get(args.target, target.extra.get("space", {})).items()},
+        "config": {k: v for k, v in vars(args).items() if k != "storage"},
+        "n_trials": len(study.trials),
+        "n_complete": len(done),
+        "n_pruned": sum(t.state == optuna.trial.TrialState.PRUNED for t in study.trials),
+        "best_trial": best.number,
+        "best_value": best.value,
+        "best_params": best.params,
+        "default_params": target.default,
+        "default_value": next((t.value for t in study.trials if t.params == target.default and t.value is not None),
+                              None),  # fmt: skip
+        "held_out": {"tuned": tuned, "default": default},
+        "tune_wall_s_this_run": tune_s,
+        "eval_wall_s": time.time() - t1,
+        "trials": trial_records(study),
+    }
+    out = Path(args.out) / f"{name}.json"
+    write_json(str(out), report)
+    for label, s in (("default", default), ("tuned", tuned)):
+        print(f"held-out {label:8s}: {s['pos_rmse_mm_mean']:.2f} ± {s['pos_rmse_mm_std']:.2f} mm, "
+              f"{s['ori_rmse_deg_mean']:.2f} ± {s['ori_rmse_deg_std']:.2f} deg, unstable {s['unstable']}")  # fmt: skip
+    print(f"wrote {out}")
+    return report
+
+
+def main(argv: list[str] | None = None, targets: Mapping[str, Target] | None = None) -> dict[str, Any] | None:
+    """``scripts/tune.py`` (``agents.tuning.main`` passes the targets with ``residual-sac`` added)."""
+    p = build_parser(targets)
+    args = p.parse_args(argv)
+    check_args(p, args)
+    return run(args, targets)

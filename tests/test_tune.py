@@ -1,0 +1,159 @@
+"""Optuna sweeps: a local study that resumes, pruning of the RL target, and two workers on one PostgreSQL study."""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import pwd
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+optuna = pytest.importorskip("optuna")
+
+from exo_gym.control import make_controller  # noqa: E402
+from exo_gym.envs.exo_arm_v0 import ExoArmEnv  # noqa: E402
+from exo_gym.experiments import tuning  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+TINY = ["--episodes", "1", "--duration", "0.2", "--eval-episodes", "1"]
+
+
+def test_baseline_gains_reach_the_controller_and_unknown_gains_raise():
+    model = ExoArmEnv().model
+    pd = make_controller("pd-gravity", model, kp=123.0, zeta=1.3)
+    np.testing.assert_array_equal(pd.kp, np.full(7, 123.0))
+    ct = make_controller("computed-torque", model, omega=7.0, zeta=0.5)
+    np.testing.assert_array_equal(ct.kp, np.full(7, 49.0))
+    np.testing.assert_array_equal(ct.kd, np.full(7, 7.0))
+    with pytest.raises(ValueError, match="vdc-nal takes no gains"):
+        make_controller("vdc-nal", model, kp=1.0)
+    with pytest.raises(ValueError, match="pd-gravity takes no gains"):
+        make_controller("pd-gravity", model, omega=1.0)
+
+
+def test_local_study_resumes_and_starts_from_the_paper_gains(tmp_path, monkeypatch):
+    """The default storage is a local SQLite file in the working directory; a second run continues the study."""
+    monkeypatch.chdir(tmp_path)
+    r1 = subprocess.run([sys.executable, str(REPO / "scripts" / "tune.py"), "--target", "vdc-nal", "--trials", "2",
+                         *TINY, "--out", "out"], capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
+    assert r1.returncode == 0, r1.stderr
+    assert (tmp_path / "runs" / "tuning" / "optuna.db").is_file()
+    first = json.loads((tmp_path / "out" / "vdc-nal.json").read_text())
+    assert first["n_trials"] == 2
+    report = tuning.main(["--target", "vdc-nal", "--trials", "2", *TINY, "--out", "out"])
+    assert report["n_trials"] == 4
+    assert [t["number"] for t in report["trials"]] == [0, 1, 2, 3]
+    assert report["trials"][:2] == first["trials"]  # the first run's trials are kept as they were
+    assert report["trials"][0]["params"] == tuning.DEFAULT_GAINS["vdc-nal"]  # the paper's gains first
+    values = [t["value"] for t in report["trials"] if t["state"] == "COMPLETE"]
+    assert report["best_value"] == min(values) <= report["default_value"]
+    assert report["default_value"] == report["trials"][0]["value"]
+    # the held-out rows are the evaluation of those parameters on the held-out seed, reproducible
+    again = tuning.evaluate_gains("vdc-nal", report["best_params"], 1, 0, 0.2)
+    assert again["pos_rmse_mm_mean"] == report["held_out"]["tuned"]["pos_rmse_mm_mean"]
+    assert report["held_out"]["tuned"]["seeds"] == [0]
+
+
+def test_tuning_episodes_must_not_overlap_the_held_out_ones(capsys):
+    with pytest.raises(SystemExit):
+        tuning.main(["--target", "vdc-nal", "--tuning-seed", "3", "--trials", "0"])
+    assert "overlap the held-out seeds" in capsys.readouterr().err
+
+
+def _tiny_sac_args(**kw):
+    from agents.tuning import TARGETS
+
+    args = tuning.build_parser(TARGETS).parse_args(["--target", "residual-sac", "--timesteps", "200",
+                                                    "--eval-every", "100", *TINY])  # fmt: skip
+    vars(args).update(kw)
+    return args
+
+
+def test_residual_sac_reports_every_evaluation_and_is_pruned_by_the_pruner():
+    from agents.tuning import sac_objective
+
+    args = _tiny_sac_args()
+    kept = optuna.create_study(pruner=optuna.pruners.NopPruner(), sampler=optuna.samplers.TPESampler(seed=0))
+    kept.optimize(sac_objective(args), n_trials=1)
+    t = kept.trials[0]
+    assert t.state == optuna.trial.TrialState.COMPLETE
+    assert sorted(t.intermediate_values) == [100, 200]
+    assert t.value == t.intermediate_values[200]
+    # a pruner whose threshold every J exceeds stops the trial at its first report
+    pruned = optuna.create_study(pruner=optuna.pruners.ThresholdPruner(upper=0.0))
+    pruned.optimize(sac_objective(args), n_trials=1)
+    t = pruned.trials[0]
+    assert t.state == optuna.trial.TrialState.PRUNED
+    assert sorted(t.intermediate_values) == [100]
+
+
+# ---- PostgreSQL: a throwaway cluster, two workers on one study -------------------------------------------------
+
+
+def _pg_bindir() -> Path | None:
+    found = sorted(glob.glob("/usr/lib/postgresql/*/bin/initdb"))
+    return Path(found[-1]).parent if found else None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def postgres_url():
+    """A PostgreSQL server of Debian's package on a loopback port: initdb, pg_ctl start, createdb; stopped and
+    removed at the end. As root (CI) the server runs as the ``postgres`` user (initdb refuses root)."""
+    pytest.importorskip("psycopg")
+    bindir = _pg_bindir()
+    if bindir is None:
+        pytest.skip("PostgreSQL server binaries not found under /usr/lib/postgresql/*/bin "
+                    "(bash .ci/run installs Debian's postgresql package)")  # fmt: skip
+    base = Path(tempfile.mkdtemp(prefix="exo_gym_pg_"))  # not tmp_path: the postgres user must reach it
+    as_user: list[str] = []
+    if os.geteuid() == 0:
+        try:
+            pw = pwd.getpwnam("postgres")
+        except KeyError:
+            pytest.skip("running as root and there is no 'postgres' user to run the server as")
+        os.chown(base, pw.pw_uid, pw.pw_gid)
+        as_user = ["runuser", "-u", "postgres", "--"]
+    data, port = base / "data", _free_port()
+    run = lambda *cmd: subprocess.run([*as_user, *map(str, cmd)], check=True, capture_output=True, text=True)
+    run(bindir / "initdb", "-D", data, "-U", "optuna", "--auth=trust", "-E", "UTF8")
+    run(bindir / "pg_ctl", "-D", data, "-l", base / "server.log", "-w", "-o",
+        f"-p {port} -k {base} -c listen_addresses=127.0.0.1", "start")  # fmt: skip
+    try:
+        run(bindir / "createdb", "-h", "127.0.0.1", "-p", port, "-U", "optuna", "optuna")
+        yield f"postgresql://optuna@127.0.0.1:{port}/optuna"
+    finally:
+        run(bindir / "pg_ctl", "-D", data, "-m", "fast", "-w", "stop")
+        shutil.rmtree(base, ignore_errors=True)
+
+
+def test_two_workers_share_one_postgresql_study(postgres_url):
+    cmd = [sys.executable, str(REPO / "scripts" / "tune.py"), "--target", "pd-gravity", "--trials", "3",
+           "--study", "two-workers", "--storage", postgres_url, "--no-report", *TINY]  # fmt: skip
+    workers = [subprocess.Popen([*cmd, "--seed", str(i)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True) for i in range(2)]  # fmt: skip
+    for w in workers:
+        _, err = w.communicate(timeout=600)
+        assert w.returncode == 0, err
+    study = optuna.load_study(study_name="two-workers", storage=postgres_url)
+    trials = study.get_trials(deepcopy=False)
+    assert len(trials) == 6  # 2 workers × 3 trials, every trial recorded once
+    assert sorted(t.number for t in trials) == list(range(6))
+    assert len({t._trial_id for t in trials}) == 6
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
+    assert tuning.DEFAULT_GAINS["pd-gravity"] in [t.params for t in trials]
+    # the two workers' samplers were seeded differently: no two trials drew the same gains
+    assert len({tuple(sorted(t.params.items())) for t in trials}) == 6
