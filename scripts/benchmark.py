@@ -93,37 +93,47 @@ def _closed_loop_inputs(n_steps: int, seed: int = 0):
     return chain, phi, Im, seq
 
 
-def bench_controller(steps: int = 1000, repeats: int = 7, reference_steps: int = 100, law: str = "nal") -> dict:
-    """One controller step (µs) of the fast and the reference controller on the same closed-loop inputs."""
-    from controllers import fast
-    from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
+def _time_controller(ctrl, seq, n_calls: int, repeats: int) -> float:
+    """Median µs per ``compute`` of ``ctrl`` cycling through the first ``n_calls`` recorded inputs."""
+    it = iter(())
 
-    laws = {"nal": lambda: NaturalAdaptationLaw(100.0), "projection": lambda: ProjectionLaw(1.0), "fixed": FixedLaw}
+    def run() -> None:
+        nonlocal it
+        try:
+            q, qd, target = next(it)
+        except StopIteration:
+            ctrl.reset()
+            it = iter(seq[:n_calls])
+            q, qd, target = next(it)
+        ctrl.compute(q, qd, target)
+
+    for _ in range(min(n_calls, 50)):
+        run()
+    return _median_us(run, n_calls, repeats)
+
+
+def bench_controller(steps: int = 1000, repeats: int = 7, reference_steps: int = 100, law: str = "nal") -> dict:
+    """One controller step (µs) of the fast and the reference controller on the same closed-loop inputs, and the
+    robust NAL's step (paper's γ, the exo's torque limits): typical (``robust_step_us``) and with the geodesic
+    box active at every step (``robust_boundary_step_us``, a box ratio of 1.0001)."""
+    from controllers import fast
+    from controllers.registry import make_law, make_vdc
+
+    gains = {"nal": {"gamma": 100.0}, "nal-robust": {"gamma": 100.0}, "projection": {"rho": 1.0}, "fixed": {}}
     t0 = time.perf_counter()
     fast.warm_up()
     compile_s = time.perf_counter() - t0
     chain, phi, Im, seq = _closed_loop_inputs(max(steps, reference_steps))
     result = {"law": law, "numba_compile_s": compile_s}
-    for backend, n_calls, key in (
-        ("fast", steps, "controller_step_us"),
-        ("reference", reference_steps, "reference_step_us"),
-    ):
-        ctrl = fast.make_vdc_controller(chain, phi, Im, laws[law](), backend=backend)
-        it = iter(())
-
-        def run(ctrl=ctrl, n_calls=n_calls) -> None:
-            nonlocal it
-            try:
-                q, qd, target = next(it)
-            except StopIteration:
-                ctrl.reset()
-                it = iter(seq[:n_calls])
-                q, qd, target = next(it)
-            ctrl.compute(q, qd, target)
-
-        for _ in range(min(n_calls, 50)):
-            run()
-        result[key] = _median_us(run, n_calls, repeats)
+    for backend, n_calls, key in (("fast", steps, "controller_step_us"), ("reference", reference_steps,
+                                                                          "reference_step_us")):  # fmt: skip
+        ctrl = make_vdc(chain, phi, Im, make_law(law, **gains[law]), backend=backend)
+        result[key] = _time_controller(ctrl, seq, n_calls, repeats)
+    limits = np.array([40.0, 40.0, 15.0, 20.0, 5.0, 5.0, 5.0])
+    for rho, key in ((None, "robust_step_us"), (1.0001, "robust_boundary_step_us")):
+        law_kw = {"gamma": 10.0} if rho is None else {"gamma": 10.0, "rho": rho}
+        ctrl = make_vdc(chain, phi, Im, make_law("nal-robust", **law_kw), backend="fast", torque_limits=limits)
+        result[key] = _time_controller(ctrl, seq, steps, repeats)
     return result
 
 
@@ -220,7 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     parser.add_argument("--steps", type=int, default=1000, help="controller calls per timed block")
     parser.add_argument("--repeats", type=int, default=7, help="timed blocks (the median is reported)")
-    parser.add_argument("--law", choices=["nal", "projection", "fixed"], default="nal")
+    parser.add_argument("--law", choices=["nal", "nal-robust", "projection", "fixed"], default="nal",
+                        help="law of the fast/reference comparison")
     parser.add_argument("--only", nargs="*", choices=sorted(BENCHMARKS), help="run only these benchmarks")
     args = parser.parse_args(argv)
 
@@ -236,6 +247,8 @@ def main(argv: list[str] | None = None) -> int:
         res.update(bench_envs(steps=max(args.steps // 3, 50), repeats=max(args.repeats // 2, 3)))
     if "controller_step_us" in res and "mj_step_us" in res:
         res["controller_over_mj_step"] = res["controller_step_us"] / res["mj_step_us"]
+        res["robust_over_mj_step"] = res["robust_step_us"] / res["mj_step_us"]
+        res["robust_boundary_over_mj_step"] = res["robust_boundary_step_us"] / res["mj_step_us"]
         res["reference_over_fast"] = res["reference_step_us"] / res["controller_step_us"]
     if args.json:
         print(json.dumps(res, indent=2))
@@ -248,6 +261,10 @@ def main(argv: list[str] | None = None) -> int:
         "reference_step_us": "reference numpy controller step [µs]",
         "numba_compile_s": "numba compile / cache load [s]",
         "controller_over_mj_step": "controller_step / mj_step",
+        "robust_step_us": "robust NAL controller step, fast [µs]",
+        "robust_over_mj_step": "robust NAL step / mj_step (target ≤ 2)",
+        "robust_boundary_step_us": "robust NAL step, box active every step [µs]",
+        "robust_boundary_over_mj_step": "  ÷ mj_step",
         "reference_over_fast": "reference / fast",
         "residual_env_step_us": "ExoArmResidual-v0 step (10 substeps) [µs]",
         "exo_arm_env_step_us": "ExoArm-v0 step (10 substeps) [µs]",

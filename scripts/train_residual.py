@@ -50,6 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated seconds per episode (None: the env's default; short for smoke runs)")  # fmt: skip
     p.add_argument("--residual-scale", type=float, default=None,
                    help="scale of the residual torque (None: the env's default; needs --base vdc-nal)")  # fmt: skip
+    p.add_argument("--controller", default=None,
+                   help="the residual env's low-level controller (None: its default, vdc-nal-robust; vdc-nal is the "
+                        "paper's law; needs --base vdc-nal)")  # fmt: skip
+    p.add_argument("--xml-file", default=None,
+                   help="another arm's MJCF (None: the bundled 7-DoF exo; see the README, 'Use your own exoskeleton')")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -70,6 +75,22 @@ def main(argv: list[str] | None = None) -> int:
         if args.residual_scale <= 0:
             p.error(f"--residual-scale must be > 0, got {args.residual_scale}")
         env_kwargs["residual_scale"] = args.residual_scale
+    if args.controller is not None:
+        from exo_gym.control import check_controller_name
+
+        if args.base == "none":
+            p.error("--controller needs --base vdc-nal (the residual env)")
+        try:
+            env_kwargs["controller"] = check_controller_name(args.controller)
+        except ValueError as exc:
+            p.error(f"--controller: {exc}")
+    if args.xml_file is not None:
+        from exo_gym.model import resolve_xml
+
+        try:
+            env_kwargs["xml_file"] = resolve_xml(args.xml_file)
+        except ValueError as exc:
+            p.error(f"--xml-file: {exc}")
     from agents.config import TrainConfig
     from agents.training import train
 

@@ -5,7 +5,9 @@
 Each table sits between ``<!-- BEGIN:name -->`` and ``<!-- END:name -->``; a section whose JSON is missing
 is left as it is. Sources: results/baseline/results.json (scripts/evaluate_baseline.py),
 results/paper/results.json (scripts/reproduce_paper.py), results/headline/results.json
-(scripts/headline_residual.py), results/benchmark.json (scripts/benchmark.py --json).
+(scripts/headline_residual.py), results/benchmark.json (scripts/benchmark.py --json), results/tuning/*.json
+(scripts/tune.py), results/generalisation/results.json (scripts/generalise.py),
+results/handle_force/results.json (scripts/handle_force.py).
 """
 
 from __future__ import annotations
@@ -28,18 +30,56 @@ def _num(x: Any, spec: str) -> str:
     return "–" if x is None else format(x, spec)
 
 
+def _pct(x: Any) -> str:
+    return "–" if x is None or x != x else f"{100 * x:.1f} %"
+
+
+def soak_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The soak benchmark (scripts/soak.py): every results/soak/*.json, the paper's law beside the robust one."""
+    files = sorted((results_dir / "soak").glob("*.json"))
+    cells = [c for f in files for c in json.loads(f.read_text())["cells"]]
+    order = {"nal": 0, "nal-robust": 1}
+    intents = ("follow", "lead", "reach", "random")
+    actions = ("zero", "uniform", "bang")
+    cells.sort(key=lambda c: (intents.index(c["intent"]), actions.index(c["actions"]), order.get(c["law"], 9)))
+    rows = [
+        f"From `{', '.join(str(f.relative_to(results_dir.parent)) for f in files)}`; 10 s episodes of "
+        "ExoArmResidual-v0, seeds from 20 000 (the same per cell for both laws).",
+        "",
+        "| intent | residual | law | episodes | unstable | escaped exceptions | min λ(L̂) over all steps | "
+        "max mass-estimate ratio | substeps at a torque limit |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in cells:
+        rows.append(
+            f"| {c['intent']} | {c['actions']} | {c['law']} | {c['episodes']} | {c['unstable']} | "
+            f"{c['escaped_exceptions']} | {c['min_eig_L']:.2e} | {c['max_mass_ratio']:.3g} | {_pct(c['saturation'])} |"
+        )
+    total = {law: [c for c in cells if c["law"] == law] for law in order}
+    for law, cs in total.items():
+        resist = [c for c in cs if c["intent"] in ("reach", "random")]
+        if resist:
+            rows.append("")
+            rows.append(
+                f"**{law}**, reach and random intent: {sum(c['unstable'] for c in resist)} unstable of "
+                f"{sum(c['episodes'] for c in resist)} episodes, {sum(c['escaped_exceptions'] for c in resist)} "
+                f"escaped exceptions, largest mass-estimate ratio {max(c['max_mass_ratio'] for c in resist):.3g}."
+            )
+    return rows
+
+
 def controller_table(results: dict[str, dict[str, Any]]) -> list[str]:
     rows = [
         "| controller | position RMSE (mm) | orientation RMSE (deg) | x / y / z RMSE (mm) | peak τ (N·m) | "
-        "RMS τ (N·m) | RMS handle force (N) | min λ(L̂) | tuning parameters | unstable |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "RMS τ (N·m) | RMS handle force (N) | min λ(L̂) | substeps at a torque limit | tuning parameters | unstable |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in results.items():
         xyz = " / ".join(f"{r[f'pos_rmse_{a}_mm']:.1f}" for a in "xyz")
         rows.append(
             f"| {name} | {_pm(r, 'pos_rmse_mm')} | {_pm(r, 'ori_rmse_deg')} | {xyz} | {r['peak_torque']:.1f} | "
             f"{r['rms_torque']:.2f} | {r['rms_human_force']:.1f} | {_num(r.get('min_eig_L'), '.2e')} | "
-            f"{r.get('n_tuning_params', '–')} | {r['unstable']}/{r['episodes']} |"
+            f"{_pct(r.get('saturation'))} | {r.get('n_tuning_params', '–')} | {r['unstable']}/{r['episodes']} |"
         )
     return rows
 
@@ -92,7 +132,137 @@ def paper_section(data: dict[str, Any], source: str, results_dir: Path) -> list[
     return lines
 
 
+def _ci(c: dict[str, Any], unit: str = " %") -> str:
+    return f"{c['iqm']:+.1f}{unit} (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f}{unit})"
+
+
+def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The N-seed headline (agents/headline_seeds.py)."""
+    cfg, ref = data["config"], data["reference"]
+    seeds = cfg["seeds"]
+    rows = dict(data["rows"])
+    agents = data["agents"]
+    walls = [w for w in data["train_wall_s_per_seed"].values() if w == w]
+    pooled = data["residual_pos_rmse_mm"]
+    lines = [
+        f"{cfg['algo'].upper()} residual agents on ExoArmResidual-v0 (its default law, vdc-nal-robust, paper gains), "
+        f"{cfg['timesteps']} agent steps (100 Hz) each, training seeds {', '.join(map(str, seeds))}; "
+        f"{cfg['episodes']} held-out episodes (seeds {cfg['eval_seed']}…), human `{cfg['human']}`; training "
+        f"{sum(walls) / 60:.0f} min of process time in all (two at a time); from `{source}`.",
+    ]
+    if data.get("timesteps_default") and cfg["timesteps"] < data["timesteps_default"]:
+        lines[-1] += (f" The compute budget (a shared 2-core machine) forced {cfg['timesteps']} steps per agent, "
+                      f"below the headline's default of {data['timesteps_default']}.")
+    lines += [
+        "",
+        *controller_table({**rows, **{f"residual-{cfg['algo']} seed {s}": a for s, a in agents.items()}}),
+        "",
+        f"**Residual agents vs the better VDC-NAL row (`{ref}`, {rows[ref]['pos_rmse_mm_mean']:.2f} mm), position RMSE "
+        f"improvement per episode, interquartile mean over {len(agents)} seeds × {cfg['episodes']} episodes: "
+        f"{_ci(data['claim']['pos'])}**; orientation RMSE {_ci(data['claim']['ori'])}. The residual agents' "
+        f"position RMSE: IQM {pooled['iqm']:.2f} mm (95 % CI {pooled['ci95'][0]:.2f} … {pooled['ci95'][1]:.2f}). "
+        "Positive: the agent has the lower error. Mean improvement per seed: "
+        + ", ".join(f"{x:+.1f} %" for x in data["claim"]["pos"]["per_seed_mean"]) + ".",
+        "",
+        "| against | its position RMSE (mm) | position improvement, IQM (95 % CI) | orientation improvement |",
+        "|---|---|---|---|",
+    ]
+    for k, v in data["improvement_vs"].items():
+        lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} |")
+    lines += ["", "Performance profile: `results/headline/performance_profile.png`; learning curves: "
+                  "`results/headline/learning_curves.png`. Stratified bootstrap over seeds within each episode, "
+                  "5000 replicates (`exo_gym/experiments/statistics.py`)."]
+    return lines
+
+
+def tuning_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The tuned classical baselines (results/tuning/*.json, scripts/tune.py)."""
+    lines = [
+        "Each target tuned on tuning episodes only (seeds from 50 000; J = position RMSE in mm + 1.745 × "
+        "orientation RMSE in deg, the reward's weighting), the winner and the default gains then on the baseline's "
+        "held-out episodes (seeds 0…). From `results/tuning/<target>.json`.",
+        "",
+        "| target | trials (complete / pruned) | tuning episodes per trial | default gains: J | tuned: J | "
+        "held-out default: position (mm), orientation (deg) | held-out tuned: position (mm), orientation (deg) | "
+        "tuned gains |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for path in sorted((results_dir / "tuning").glob("*.json")):
+        d = json.loads(path.read_text())
+        ho = d["held_out"]
+        gains = ", ".join(f"{k} = {v:.3g}" for k, v in d["best_params"].items())
+        cell = lambda r: f"{_pm(r, 'pos_rmse_mm')}, {_pm(r, 'ori_rmse_deg')}"  # noqa: E731
+        dv = "–" if d.get("default_value") is None else f"{d['default_value']:.2f}"
+        lines.append(
+            f"| {d['study']} | {d['n_trials']} ({d['n_complete']} / {d['n_pruned']}) | {d['config']['episodes']} | "
+            f"{dv} | {d['best_value']:.2f} | {cell(ho['default'])} ({ho['default']['episodes']} ep.) | "
+            f"{cell(ho['tuned'])} | {gains} |"
+        )
+    return lines
+
+
+def generalisation_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The agent on people it was not trained with (exo_gym/experiments/generalisation.py)."""
+    cfg = data["config"]
+    names = list(next(iter(data["results"].values())))
+    agents = data["agents"]
+    lines = [
+        f"{cfg['episodes']} held-out episodes (seeds {cfg['seed']}…) per condition, the same for every row; position "
+        f"RMSE (mm) / orientation RMSE (deg), mean over episodes; change of the agent against its own controller "
+        f"alone (vdc-nal-robust); from `{source}`.",
+        "",
+        "| person | " + " | ".join(names) + " | " + " | ".join(f"{a} vs vdc-nal-robust" for a in agents) + " |",
+        "|---|" + "---|" * (len(names) + len(agents)),
+    ]
+    for label, rows in data["results"].items():
+        cells = [f"{rows[n]['pos_rmse_mm_mean']:.2f} / {rows[n]['ori_rmse_deg_mean']:.2f}"
+                 + (f" ({rows[n]['unstable']} unstable)" if rows[n]["unstable"] else "") for n in names]  # fmt: skip
+        ch = []
+        for a in agents:
+            b, r = rows["vdc-nal-robust"], rows[a]
+            ch.append(f"{100 * (r['pos_rmse_mm_mean'] / b['pos_rmse_mm_mean'] - 1):+.1f} % / "
+                      f"{100 * (r['ori_rmse_deg_mean'] / b['ori_rmse_deg_mean'] - 1):+.1f} %")  # fmt: skip
+        lines.append(f"| {label} | " + " | ".join(cells) + " | " + " | ".join(ch) + " |")
+    return lines
+
+
+def handle_force_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """VDC with and without the measured handle wrench (exo_gym/experiments/handle_force.py)."""
+    cfg, paper = data["config"], data["paper_hardware"]
+    lines = [
+        f"`{cfg['controller']}` at the paper's gains, {cfg['episodes']} held-out episodes (seeds {cfg['seed']}…), "
+        f"human `{cfg['human']}`; from `{source}`.",
+        "",
+        "| VDC's required end-effector force | position RMSE (mm) | orientation RMSE (deg) | RMS handle force (N) | "
+        "peak τ (N·m) | unstable |",
+        "|---|---|---|---|---|---|",
+        f"| paper, hardware (Sec. V) | {paper['pos_rmse_mm_mean']} ± {paper['pos_rmse_mm_std']} | "
+        f"{paper['ori_rmse_deg_mean']} ± {paper['ori_rmse_deg_std']} | – | – | – |",
+    ]
+    for label, r in data["results"].items():
+        lines.append(f"| {label} | {_pm(r, 'pos_rmse_mm')} | {_pm(r, 'ori_rmse_deg')} | {r['rms_human_force']:.1f} | "
+                     f"{r['peak_torque']:.1f} | {r['unstable']}/{r['episodes']} |")  # fmt: skip
+    res = list(data["results"].values())
+    off, ideal, worst = res[0], res[1], res[-1]
+    o0, o1, p0 = off["ori_rmse_deg_mean"], ideal["ori_rmse_deg_mean"], paper["ori_rmse_deg_mean"]
+    ps = paper["ori_rmse_deg_std"]
+    where = ("within one standard deviation of" if abs(o1 - p0) <= ps else "below" if o1 < p0 else "above")
+    verdict = "confirms" if o1 < 0.6 * o0 else "does not confirm"
+    f0, f1 = off["rms_human_force"], ideal["rms_human_force"]
+    price = (f"The price: the arm yields less to the person, whose RMS force at the handle rises from {f0:.1f} N to "
+             f"{f1:.1f} N (the lagged impedance pulls harder against an arm that holds its course)." if f1 > f0 else
+             f"The person's RMS force at the handle goes from {f0:.1f} N to {f1:.1f} N.")  # fmt: skip
+    lines += ["", f"With the measured handle wrench the orientation RMSE goes from {o0:.2f}° to {o1:.2f}° (ideal "
+                  f"sensor) and {worst['ori_rmse_deg_mean']:.2f}° (noise and bias), {where} the paper's hardware "
+                  f"figure ({p0} ± {ps}°); position RMSE from {off['pos_rmse_mm_mean']:.2f} to "
+                  f"{ideal['pos_rmse_mm_mean']:.2f} mm. This {verdict} that the orientation gap is the person's force "
+                  f"at the handle, which VDC ignores at ᵀ⁷F_r = 0. {price}"]
+    return lines
+
+
 def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    if "claim" in data:
+        return headline_seeds_section(data, source, results_dir)
     cfg = data["config"]
     lines = [
         f"{cfg['algo'].upper()}, {cfg['timesteps']} agent steps (100 Hz) for each agent, training seed {cfg['seed']}, "
@@ -147,6 +317,10 @@ SECTIONS = {
     "paper": ("paper/results.json", paper_section),
     "headline": ("headline/results.json", headline_section),
     "benchmark": ("benchmark.json", benchmark_section),
+    "soak": ("soak/robust_resist.json", soak_section),
+    "tuning": ("tuning/vdc-nal.json", tuning_section),
+    "generalisation": ("generalisation/results.json", generalisation_section),
+    "handle_force": ("handle_force/results.json", handle_force_section),
 }
 
 
@@ -157,10 +331,10 @@ def render(readme: str, results_dir: Path) -> tuple[str, list[str]]:
         if not path.exists():
             continue
         body = "\n".join(fn(json.loads(path.read_text()), f"{results_dir.name}/{rel}", results_dir))
-        pattern = re.compile(rf"(<!-- BEGIN:{name} -->\n).*?(\n<!-- END:{name} -->)", re.S)
+        pattern = re.compile(rf"(<!-- BEGIN:{name} -->\n)(?:.*?\n)?(<!-- END:{name} -->)", re.S)
         if not pattern.search(readme):
             raise ValueError(f"README has no <!-- BEGIN:{name} --> … <!-- END:{name} --> markers")
-        readme = pattern.sub(lambda m, b=body: m.group(1) + b + m.group(2), readme)
+        readme = pattern.sub(lambda m, b=body: m.group(1) + b + "\n" + m.group(2), readme)
         done.append(name)
     return readme, done
 

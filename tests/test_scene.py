@@ -17,7 +17,6 @@ from exo_gym.scene import (
     target_markers,
 )
 
-
 DecoratedEnv = ExoArmResidualEnv  # ExoArmEnv (and so the residual env) has the decorations mixed in
 
 
