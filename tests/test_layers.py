@@ -1,0 +1,74 @@
+"""The layers of the house: scripts → agents → exo_gym.experiments → exo_gym (envs) → controllers, checked on the
+import statements of every module (static) and on what importing the envs really loads (a fresh interpreter)."""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMAND_MODULES = {"exo_gym/view.py"}  # `python -m exo_gym.view`: a command, never imported by exo_gym itself
+
+
+def _imports(path: Path) -> list[tuple[str, bool]]:
+    """(module, at module level) of every import in ``path``."""
+    tree = ast.parse(path.read_text())
+    top = set(map(id, tree.body))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(a.name, id(node) in top) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out.append((node.module, id(node) in top))
+    return out
+
+
+def _modules(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+def _root(name: str) -> str:
+    return name.split(".")[0]
+
+
+def test_controllers_import_no_gymnasium_sb3_exo_gym_or_agents() -> None:
+    for path in _modules("controllers"):
+        bad = [m for m, _ in _imports(path) if _root(m) in ("gymnasium", "stable_baselines3", "exo_gym", "agents")]
+        assert not bad, f"{path.relative_to(ROOT)} imports {bad}"
+
+
+def test_env_modules_import_no_experiments_agents_or_heavy_libraries() -> None:
+    for path in _modules("exo_gym"):
+        rel = path.relative_to(ROOT).as_posix()
+        if rel.startswith("exo_gym/experiments/") or rel in COMMAND_MODULES:
+            continue
+        for m, top in _imports(path):
+            assert not m.startswith("exo_gym.experiments") and _root(m) != "agents", f"{rel} imports {m}"
+            if top:
+                assert _root(m) not in ("matplotlib", "rich", "argparse", "tqdm"), f"{rel} imports {m} at module level"
+
+
+def test_experiments_import_no_agents_and_no_heavy_library_at_module_level() -> None:
+    for path in _modules("exo_gym/experiments"):
+        for m, top in _imports(path):
+            assert _root(m) != "agents", f"{path.relative_to(ROOT)} imports {m}"
+            if top:
+                assert _root(m) not in ("matplotlib", "rich"), f"{path.relative_to(ROOT)} imports {m} at module level"
+
+
+@pytest.mark.parametrize("env_id", ["ExoArm-v0", "ExoArmResidual-v0"])
+def test_importing_the_envs_loads_no_experiments_agents_or_plotting(env_id: str) -> None:
+    code = (
+        "import sys, json, gymnasium as gym, exo_gym\n"
+        f"gym.make({env_id!r}).reset(seed=0)\n"
+        "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'rich', 'agents', "
+        "'tqdm') or m.startswith('exo_gym.experiments'))))\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.strip().splitlines()[-1]) == []
