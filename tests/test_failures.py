@@ -5,6 +5,7 @@ only bad input raises. A step that is not terminal never reports min_eig_L ≤ 0
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import gymnasium as gym
@@ -213,3 +214,22 @@ def test_saturation_is_reported_and_freezes_the_robust_law() -> None:
             frozen_steps += 1
             np.testing.assert_array_equal(env.controller.phi_hat, before)
     assert frozen_steps > 0
+
+
+def test_a_resisting_person_breaks_the_papers_law_cleanly_and_not_the_robust_one() -> None:
+    """Soak cell "reach" intent with bang-bang residuals, seed 28035, 1.5 s (found with scripts/soak.py's cells): the
+    paper's law diverges before the end (measured: link 4's L̂ leaves the PD cone at t = 1.49 s, its mass
+    estimate 1e20 kg); the episode ends as unstable naming the link, no exception escapes, and no non-terminal step
+    reported min_eig_L ≤ 0. The robust law on the same person and residuals stays bounded."""
+    from exo_gym.experiments.soak import soak_cell
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        paper = soak_cell("nal", "reach", "bang", 1, 28035, 1.5)
+        robust = soak_cell("nal-robust", "reach", "bang", 1, 28035, 1.5)
+    assert paper["unstable"] == 1 and paper["escaped_exceptions"] == 0, paper
+    assert re.search(r"low-level controller: .*link \d \([a-z_]+\).*(overflowed|positive-definite cone)",
+                     paper["failures"][0]), paper["failures"]
+    assert paper["min_eig_L"] > 0.0 and paper["max_mass_ratio"] > 1e3
+    assert robust["unstable"] == 0 and robust["escaped_exceptions"] == 0 and robust["steps"] == 150, robust
+    assert robust["min_eig_L"] > 0.0 and robust["max_mass_ratio"] < 10.0 and robust["saturation"] > 0.1
