@@ -154,6 +154,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     pooled = np.array([per_episode(agents[s]) for s in sorted(agents)])
     data = {
         "config": {**vars(args), "seeds": list(args.seeds)},
+        "timesteps_default": p.get_default("timesteps"),
         "train_wall_s_per_seed": train_s,
         "train_wall_s_this_run": wall if not args.skip_train else None,
         "eval_wall_s": time.time() - t_eval,

@@ -81,3 +81,12 @@ def test_bad_options_raise():
         stratified_bootstrap_ci(np.ones((2, 2)), reps=0)
     with pytest.raises(ValueError, match="confidence"):
         stratified_bootstrap_ci(np.ones((2, 2)), confidence=1.0)
+
+
+def test_headline_improvement_scores_are_per_seed_and_episode_against_the_reference():
+    from agents.headline_seeds import improvement_scores
+
+    ref = {"per_episode": [{"pos_rmse_mm": 10.0}, {"pos_rmse_mm": 20.0}]}
+    agents = {1: {"per_episode": [{"pos_rmse_mm": 8.0}, {"pos_rmse_mm": 22.0}]},
+              0: {"per_episode": [{"pos_rmse_mm": 10.0}, {"pos_rmse_mm": 10.0}]}}  # fmt: skip
+    np.testing.assert_allclose(improvement_scores(agents, ref, "pos_rmse_mm"), [[0.0, 50.0], [20.0, -10.0]])

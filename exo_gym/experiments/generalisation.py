@@ -109,6 +109,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
     p.add_argument("--conditions", nargs="+", default=list(CONDITIONS), choices=list(CONDITIONS), metavar="LABEL",
                    help="conditions to run")  # fmt: skip
+    p.add_argument("--controllers", nargs="+", default=["vdc-nal-robust", "vdc-nal"], metavar="NAME",
+                   help="controller rows (alone, zero residual); the agents' own is vdc-nal-robust")
     p.add_argument("--out", default="results/generalisation", help="output directory")
     return p
 
@@ -119,8 +121,8 @@ def run(args: argparse.Namespace, agents: Mapping[str, Any]) -> dict[str, Any]:
 
     t0 = time.time()
     conds = {k: CONDITIONS[k] for k in args.conditions}
-    results = evaluate_conditions(agents, conditions=conds, episodes=args.episodes, seed=args.seed,
-                                  episode_duration=args.duration)  # fmt: skip
+    results = evaluate_conditions(agents, controllers=args.controllers, conditions=conds, episodes=args.episodes,
+                                  seed=args.seed, episode_duration=args.duration)  # fmt: skip
     data = {
         "config": {**vars(args), "conditions": {k: {"human": v["human"], "human_options": v["human_options"]}
                                                 for k, v in conds.items()}},  # fmt: skip
