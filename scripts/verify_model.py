@@ -12,87 +12,9 @@ Exits with status 1 when the largest relative torque difference exceeds the tole
 not supported (by the chain reader, or with ``--env`` by ExoArm-v0).
 """
 
-from __future__ import annotations
-
-import argparse
-import json
 import sys
 
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("xml", help="MJCF file of a serial hinge chain with a fixed base")
-    parser.add_argument("--states", type=int, default=100, help="number of random states (default 100)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
-        "--site", default=None, help="end-effector site (default: 'handle' if the model has one, else the last site "
-        "on the last link)"
-    )
-    parser.add_argument("--env", action="store_true", help="also require everything ExoArm-v0 needs (exit 2 if not)")
-    parser.add_argument("--tol", type=float, default=1e-9, help="pass threshold on the relative error")
-    parser.add_argument("--json", action="store_true", help="print the result as JSON")
-    args = parser.parse_args(argv)
-
-    import mujoco
-
-    from controllers.mujoco_reader import chain_from_mujoco, max_rel_error_vs_mj_inverse
-    from exo_gym.model import CHAIN, HANDLE_SITE, ArmSpec
-
-    def fail(msg: str, problems: list[str]) -> int:
-        text = f"{args.xml}: {msg}" + "".join(f"\n  ({i}) {p}" for i, p in enumerate(problems, 1))
-        out = {"error": msg, "problems": problems}
-        print(json.dumps(out) if args.json else text, file=sys.stdout if args.json else sys.stderr)
-        return 2
-
-    try:
-        model = mujoco.MjModel.from_xml_path(args.xml)
-    except (ValueError, OSError) as exc:
-        return fail(str(exc), [])
-    site = args.site
-    if site is None and mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE) >= 0:
-        site = HANDLE_SITE
-    problems = ArmSpec.problems(model, site=args.site or HANDLE_SITE)
-    chain_problems = [p for kind, p in problems if kind == CHAIN]
-    env_notes = [p for kind, p in problems if kind != CHAIN]
-    if chain_problems:
-        return fail("not a chain VDC supports; all problems of the model:", [p for _, p in problems])
-    if args.env and env_notes:
-        return fail("cannot be used by ExoArm-v0:", env_notes)
-    try:
-        chain = chain_from_mujoco(model, site)
-        err = max_rel_error_vs_mj_inverse(model, n_states=args.states, seed=args.seed, ee_site=site)
-    except ValueError as exc:
-        return fail(str(exc), [])
-    ok = err <= args.tol
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    "xml": args.xml,
-                    "n_joints": chain.n,
-                    "joints": list(chain.joint_names),
-                    "states": args.states,
-                    "max_rel_error": err,
-                    "tol": args.tol,
-                    "ok": ok,
-                    "exo_arm_env_problems": env_notes,
-                }
-            )
-        )
-    else:
-        print(f"{args.xml}: {chain.n} hinge joints ({', '.join(chain.joint_names)})")
-        print(
-            f"max relative |tau_VDC - tau_mj_inverse| over {args.states} random states: {err:.3e} "
-            f"({'OK' if ok else 'FAIL'}, tolerance {args.tol:g})"
-        )
-        if env_notes:
-            print("note: ExoArm-v0 cannot use this model as it is:")
-            for i, p in enumerate(env_notes, 1):
-                print(f"  ({i}) {p}")
-        else:
-            print("ExoArm-v0 requirements: all met")
-    return 0 if ok else 1
-
+from exo_gym.experiments.verify_model import main
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -1,0 +1,134 @@
+"""The training command behind ``scripts/train_residual.py``: its argument parser (every option with help and its
+default) and ``main``, which checks the arguments and calls ``agents.training.train``."""
+
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+DESCRIPTION = """Train a residual RL agent on VDC-NAL (ExoArmResidual-v0), or RL from scratch (--base none, ExoArm-v0).
+
+Examples:
+    python scripts/train_residual.py --algo sac --timesteps 60000 --out runs/sac_residual
+    python scripts/train_residual.py --algo sac --base none --timesteps 60000 --out runs/sac_scratch
+    python scripts/train_residual.py --out runs/sac_residual --timesteps 80000 --resume   # continue
+    python scripts/train_residual.py --out runs/        # a new numbered run: runs/sac_001, runs/sac_002, ...
+
+Writes OUT/model.zip, OUT/vecnormalize.pkl, OUT/config.json (with the disk use), OUT/checkpoints/step_N/
+(crash-safe; the replay buffer only in the newest), OUT/eval/evaluations.npz, OUT/eval/pos_rmse.npz,
+OUT/monitor/*.monitor.csv and TensorBoard logs in OUT/tb. Ctrl-C (SIGINT) or SIGTERM saves a checkpoint and
+stops; --resume continues from the newest complete checkpoint. Exit status 2: bad arguments or configuration.
+"""
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from agents.algorithms import ALGOS
+    from agents.config import BASES
+
+    p = argparse.ArgumentParser(description=DESCRIPTION, formatter_class=_Formatter)
+    p.add_argument("--algo", choices=tuple(ALGOS), default="sac", help="RL algorithm")
+    p.add_argument("--base", choices=BASES, default="vdc-nal", help="low-level controller (none: RL from scratch)")
+    p.add_argument("--timesteps", type=int, default=None, help="total env steps (None: the YAML's n_timesteps)")
+    p.add_argument("--seed", type=int, default=0, help="training seed (model and training episodes)")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel training envs (None: the YAML's n_envs or 1)")
+    p.add_argument("--out", default="runs/residual",
+                   help="run directory; ending in '/': a new numbered run inside it (OUT/<algo>_NNN)")  # fmt: skip
+    p.add_argument("--resume", action="store_true", help="continue from the newest complete checkpoint in --out")
+    p.add_argument("--allow-partial-resume", action="store_true",
+                   help="resume even if the VecNormalize statistics or the replay buffer are missing")  # fmt: skip
+    p.add_argument("--force", action="store_true", help="start over in an --out that already holds a run")
+    p.add_argument("--keep-checkpoints", type=int, default=2, help="newest checkpoint models kept")
+    p.add_argument("--hyperparams", default=None, help="YAML file (None: agents/hyperparams/<env>.yml)")
+    p.add_argument("--eval-freq", type=int, default=5000, help="env steps between periodic evaluations")
+    p.add_argument("--eval-episodes", type=int, default=3, help="held-out episodes per periodic evaluation")
+    p.add_argument("--checkpoint-freq", type=int, default=10000, help="env steps between checkpoints")
+    p.add_argument("--human", choices=("intent", "passive", "none"), default=None,
+                   help="human mode of the env (None: the env's default)")  # fmt: skip
+    p.add_argument("--episode-duration", type=float, default=None,
+                   help="simulated seconds per episode (None: the env's default; short for smoke runs)")  # fmt: skip
+    p.add_argument("--residual-scale", type=float, default=None,
+                   help="scale of the residual torque (None: the env's default; needs --base vdc-nal)")  # fmt: skip
+    p.add_argument("--controller", default=None,
+                   help="the residual env's low-level controller (None: its default, vdc-nal-robust; vdc-nal is the "
+                        "paper's law; needs --base vdc-nal)")  # fmt: skip
+    p.add_argument("--xml-file", default=None,
+                   help="another arm's MJCF (None: the bundled 7-DoF exo; see the README, 'Use your own exoskeleton')")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
+    args = p.parse_args(argv)
+    env_kwargs = {}
+    if args.human is not None:
+        env_kwargs["human"] = args.human
+    if args.episode_duration is not None:
+        if args.episode_duration <= 0:
+            p.error(f"--episode-duration must be > 0 s, got {args.episode_duration}")
+        env_kwargs["episode_duration"] = args.episode_duration
+    if args.residual_scale is not None:
+        if args.base == "none":
+            p.error("--residual-scale needs --base vdc-nal")
+        if args.residual_scale <= 0:
+            p.error(f"--residual-scale must be > 0, got {args.residual_scale}")
+        env_kwargs["residual_scale"] = args.residual_scale
+    if args.controller is not None:
+        from exo_gym.control import check_controller_name
+
+        if args.base == "none":
+            p.error("--controller needs --base vdc-nal (the residual env)")
+        try:
+            env_kwargs["controller"] = check_controller_name(args.controller)
+        except ValueError as exc:
+            p.error(f"--controller: {exc}")
+    if args.xml_file is not None:
+        from exo_gym.model import resolve_xml
+
+        try:
+            env_kwargs["xml_file"] = resolve_xml(args.xml_file)
+        except ValueError as exc:
+            p.error(f"--xml-file: {exc}")
+    from agents.config import TrainConfig
+    from agents.training import train
+
+    try:
+        cfg = TrainConfig(
+            algo=args.algo,
+            base=args.base,
+            timesteps=args.timesteps,
+            seed=args.seed,
+            n_envs=args.n_envs,
+            out=args.out,
+            resume=args.resume,
+            force=args.force,
+            allow_partial_resume=args.allow_partial_resume,
+            keep_checkpoints=args.keep_checkpoints,
+            hyperparams=args.hyperparams,
+            eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes,
+            checkpoint_freq=args.checkpoint_freq,
+            env_kwargs=env_kwargs,
+            progress_bar=not args.no_progress,
+        )
+        summary = train(cfg)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    keys = ("env_id", "status", "num_timesteps", "resumed_from", "checkpoint", "model", "disk")
+    print(json.dumps({k: summary[k] for k in keys}, indent=2))
+    disk = summary["disk"]
+    line = f"disk: run directory {disk['run_dir_bytes']:,} bytes"
+    if "filled_replay_buffer_bytes" in disk:
+        line += (f" = {disk['run_dir_over_filled_buffer']:.2f} × a filled replay buffer "
+                 f"({disk['filled_replay_buffer_bytes']:,} bytes); "
+                 f"saved buffer {disk['saved_replay_buffer_bytes']:,} bytes")  # fmt: skip
+    print(line)
+    return 128 + int(summary["signal"]) if summary["status"] == "interrupted" else 0
+
