@@ -99,8 +99,7 @@ class ExoArmResidualEnv(ExoArmEnv):
             self.observation_space = Box(low=-np.inf, high=np.inf, shape=(size,), dtype=np.float64)
             self.observation_structure = {**self.observation_structure, "vdc_torque": self.model.nu}
 
-    def _get_obs(self) -> np.ndarray:
-        obs = super()._get_obs()
+    def _finish_obs(self, obs: np.ndarray) -> np.ndarray:
         if self.observe_vdc_torque:
             return np.concatenate([obs, self._ll_torque / self.torque_limits])
         return obs
@@ -109,7 +108,7 @@ class ExoArmResidualEnv(ExoArmEnv):
         obs, reward, terminated, truncated, info = super().step(action)
         info["vdc_torque"] = info["low_level_torque"]
         info["residual_torque"] = info["action_torque"]
-        lam = float(self.controller.min_eig_L)
+        lam = self._step_min_eig if self._step_min_eig is not None else float(self.controller.min_eig_L)
         info["min_eig_L"] = lam
         if not terminated and not lam > 0.0 and not self.allow_inconsistent_estimates:
             # the estimates stopped being physically consistent (for the paper's law: at round-off): end here

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import os
 from typing import Any
 
 import mujoco
@@ -145,6 +146,17 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     ``env.reset()``. With ``residual_scale`` the action is a residual: ``ExoArmEnv(low_level_controller=vdc,
     residual_scale=0.1)``.
 
+    ## Compiled substep loop
+    With ``compiled=True`` (the default; ``None`` reads the environment variable ``EXO_GYM_COMPILED``, ``0``
+    meaning False) a whole ``step`` — every substep's low-level controller, torque clip, person's wrench,
+    ``mj_step2``/``mj_step1`` and divergence checks, then the observation and the reward terms — runs in one
+    numba function calling MuJoCo's C API (``exo_gym.compiled``), for no low-level controller and for the VDC
+    controllers and baselines on the numba kernel. ``compiled=False`` is the Python reference path; both give the
+    same numbers to round-off, and the same substep and message when an episode fails
+    (``tests/test_compiled_loop.py``). Other low-level controllers (the numpy backend, custom objects) run on
+    the Python path; ``env.compiled_reason`` says why. If MuJoCo's C API cannot be reached (another mujoco
+    version, bindings without raw pointers), the env warns once and runs the Python path.
+
     ## Arguments
     | Parameter               | Type       | Default                 | Description                                    |
     |-------------------------|------------|-------------------------|------------------------------------------------|
@@ -165,6 +177,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     | `max_joint_velocity`    | float      | `100`                   | rad/s above which a step counts as unstable    |
     | `low_level_controller`  | object     | `None`                  | see *Low-level controller*                     |
     | `residual_scale`        | float/None | `None`                  | None: action = torque; (0, 1]: residual scale  |
+    | `compiled`              | bool/None  | `None`                  | see *Compiled substep loop*                    |
     | `render_mode`, `width`, `height`, `camera_id`, `camera_name` | | | as in Gymnasium's MujocoEnv   |
 
     ## Version History
@@ -192,6 +205,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         max_joint_velocity: float = 100.0,
         low_level_controller: LowLevelController | None = None,
         residual_scale: float | None = None,
+        compiled: bool | None = None,
         **kwargs: Any,
     ) -> None:
         if default_camera_config is None:
@@ -200,7 +214,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             self, xml_file, frame_skip, timestep, default_camera_config, reset_noise_scale, pos_error_weight,
             ori_error_weight, ctrl_cost_weight, episode_duration, human, human_options, task_options,
             success_pos_threshold, success_ori_threshold, max_joint_velocity, low_level_controller,
-            residual_scale, **kwargs,
+            residual_scale, compiled, **kwargs,
         )  # fmt: skip
         if isinstance(frame_skip, bool) or not isinstance(frame_skip, int | np.integer) or frame_skip < 1:
             raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
@@ -230,6 +244,15 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         ):
             raise ValueError("low_level_controller must have reset() and torque(observation) -> (n,) N·m")
         self._ll_takes_action = low_level_controller is not None and _accepts_action_torque(low_level_controller)
+        if compiled is None:
+            compiled = os.environ.get("EXO_GYM_COMPILED", "1").strip().lower() not in ("0", "false", "no", "off")
+        if not isinstance(compiled, bool | np.bool_):
+            raise ValueError(f"compiled must be True, False or None, got {compiled!r}")
+        self._compiled_requested = bool(compiled)
+        self._stepper: Any = None
+        self._stepper_for: Any = ()
+        self.compiled_reason = "not reset yet" if compiled else "compiled=False"
+        self._step_min_eig: float | None = None
         try:
             human_config = HumanConfig(**(human_options or {}))
             TaskConfig(episode_duration=float(episode_duration), **(task_options or {}))  # checked before loading
@@ -335,7 +358,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         )
 
     def _get_obs(self) -> np.ndarray:
-        return self._obs_from(*self.handle_pose())
+        return self._finish_obs(self._obs_from(*self.handle_pose()))
 
     def _state_failure(self) -> str:
         """"" while the state is finite and the joint speeds are below ``max_joint_velocity``, else what is wrong."""
@@ -421,7 +444,93 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             return False
         return True
 
+    @property
+    def compiled(self) -> bool:
+        """Whether ``step`` runs the compiled substep loop (see *Compiled substep loop*)."""
+        return self._stepper is not None
+
+    def _setup_compiled(self) -> None:
+        """(Re)build the compiled stepper when the low-level controller changed, and bind this episode's tables."""
+        if not self._compiled_requested:
+            return
+        key = (self.low_level_controller, getattr(self.low_level_controller, "controller", None), self.data)
+        if self._stepper_for != key:
+            self._stepper_for, self._stepper = key, None
+            from exo_gym.compiled.self_test import compiled_path_problem
+
+            problem = compiled_path_problem()
+            if problem is not None:
+                from exo_gym.compiled.fast_path import notice_once
+
+                notice_once(problem)
+                self.compiled_reason = problem
+                return
+            from exo_gym.compiled.fast_path import CompiledStepper, controller_kind
+
+            kind, kernel, why = controller_kind(self.low_level_controller)
+            if kind < 0:
+                self.compiled_reason = why
+                return
+            self._stepper = CompiledStepper(self, kind, kernel)
+            self.compiled_reason = ""
+        if self._stepper is not None:
+            self._stepper.bind()
+
+    def _finish_obs(self, obs: np.ndarray) -> np.ndarray:
+        """The observation of the env from the (2n + 25) base observation (subclasses append to it)."""
+        return obs
+
+    def _compiled_step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]] | None:
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.model.nu,):
+            raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
+        if not a.flags.c_contiguous:
+            a = np.ascontiguousarray(a)
+        self._step_min_eig = None
+        got = self._stepper.step(a)
+        if got is None:
+            return None
+        obs, a = got
+        if obs is None:  # the step failed at a substep: as the Python path does
+            self._diverged = True
+            obs = self._last_obs.copy()
+            reward, info = self._reward(obs, a)
+            info["unstable"] = True
+            info["failure"] = self._failure or "the episode already ended unstable; call reset()"
+            return obs, reward, True, False, info
+        obs = self._finish_obs(obs)
+        self._last_obs = obs
+        r = self._stepper.res
+        from exo_gym.compiled import substep_loop as L
+
+        self._step_min_eig = float(r[L.RS_MINEIG]) if self._stepper.kind == L.CTRL_VDC else None
+        info = {
+            "reward_pos": float(r[L.RS_RPOS]),
+            "reward_ori": float(r[L.RS_RORI]),
+            "reward_ctrl": float(r[L.RS_RCTRL]),
+            "pos_error": float(r[L.RS_POSERR]),
+            "ori_error": float(r[L.RS_ORIERR]),
+            "is_success": bool(r[L.RS_SUCCESS] != 0.0),
+            "human_wrench": self._human_wrench.copy(),
+            "torque": self._torque.copy(),
+            "low_level_torque": self._ll_torque.copy(),
+            "action_torque": a * self._action_scale,
+            "time": self.time,
+            "saturated": self._saturated.copy(),
+            "saturated_substeps": self._saturated_substeps,
+            "unstable": False,
+        }
+        truncated = self._nsub >= self._n_episode_substeps
+        if self.render_mode == "human":
+            self.render()
+        return obs, float(r[L.RS_REWARD]), False, truncated, info
+
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._stepper is not None and not self._diverged:
+            out = self._compiled_step(action)
+            if out is not None:
+                return out
+        self._step_min_eig = None
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (self.model.nu,):
             raise ValueError(f"action must have shape ({self.model.nu},), got {a.shape}")
@@ -501,4 +610,5 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         obs, info = super().reset(seed=seed, options=options)
         if self.low_level_controller is not None:
             self.low_level_controller.reset()
+        self._setup_compiled()
         return obs, info

@@ -60,6 +60,7 @@ class Human:
         self.params = HumanParams(mode=mode)
         self._intended_table: SampledTrajectory | None = None
         self._disturbance_table: np.ndarray | None = None
+        self._disturbance_rows = 0  # substeps to tabulate the disturbance at, on first use (see ``disturbance_table``)
         self._zero = np.zeros(6)
 
     @property
@@ -91,6 +92,7 @@ class Human:
         p = HumanParams(mode=self.mode)
         self._intended_table = None
         self._disturbance_table = None
+        self._disturbance_rows = 0
         if self.mode == "none":
             p = self.payload.removed()
             self.payload.write(p)  # zero mass and inertia: no payload
@@ -111,7 +113,7 @@ class Human:
             dt = float(self.model.opt.timestep)
             self._intended_table = SampledTrajectory(trajectory, dt, n, shift=delay)
             self.params = p
-            self._disturbance_table = self.disturbance(np.arange(n) * dt)
+            self._disturbance_rows = n  # tabulated on first use: the compiled env evaluates it per substep instead
         self.params = p
         return p
 
@@ -136,8 +138,25 @@ class Human:
             return out[0] if np.ndim(t) == 0 else out
         return self.disturbance_model.evaluate(self.params, t)
 
+    @property
+    def intended_table(self) -> SampledTrajectory | None:
+        """The intended motion tabulated at every physics substep of the episode (None without intent)."""
+        return self._intended_table
+
+    @property
+    def tabulated_substeps(self) -> int:
+        """How many substeps t_k = k·timestep the intended motion and the disturbance are tabulated at."""
+        return self._disturbance_rows
+
+    def disturbance_table(self) -> np.ndarray | None:
+        """The disturbance at every tabulated substep, (``tabulated_substeps``, 6), computed on first use (the
+        same numbers as ``disturbance(k·timestep)``); None without intent."""
+        if self._disturbance_table is None and self._disturbance_rows > 0:
+            self._disturbance_table = self.disturbance(np.arange(self._disturbance_rows) * self.model.opt.timestep)
+        return self._disturbance_table
+
     def _disturbance_at(self, t: float) -> np.ndarray:
-        table = self._disturbance_table
+        table = self.disturbance_table()
         if table is not None:
             k = int(round(t / self.model.opt.timestep))
             if 0 <= k < len(table) and abs(k * self.model.opt.timestep - t) <= 1e-9 * self.model.opt.timestep:

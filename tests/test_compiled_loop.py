@@ -1,0 +1,199 @@
+"""The compiled substep loop (exo_gym/compiled/, issue 8) against the Python reference path of the same env: over
+closed-loop episodes with nonzero residual actions, for every human mode and intent, every controller, an arm
+other than the 7-DoF exo, and episodes that fail (at the same substep, with the same info["failure"]), both give
+the same observations, rewards, torques, wrenches, saturation and estimates to round-off."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import exo_gym  # noqa: F401
+from controllers.fast import S_F, S_IM, S_PHI
+from controllers.rigid_body import phi_from_pseudo_inertia
+
+TOL = {"rtol": 1e-12, "atol": 1e-12}
+_INFO_ARRAYS = ("torque", "human_wrench", "low_level_torque", "action_torque", "saturated")
+_INFO_SCALARS = ("reward_pos", "reward_ori", "reward_ctrl", "pos_error", "ori_error", "is_success", "unstable",
+                 "time", "saturated_substeps", "min_eig_L")  # fmt: skip
+
+
+def _pair(env_id: str, **kw) -> tuple:
+    ref = gym.make(env_id, compiled=False, **kw).unwrapped
+    fast = gym.make(env_id, compiled=True, **kw).unwrapped
+    return ref, fast
+
+
+def _actions(n: int, steps: int, seed: int, kind: str = "smooth") -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    if kind == "bang-bang":
+        return np.sign(rng.uniform(-1, 1, (steps, n))).astype(np.float32)
+    k = np.arange(steps)[:, None]
+    return (0.6 * np.sin(0.07 * k + np.arange(n)) + 0.3 * rng.uniform(-1, 1, (steps, n))).astype(np.float32)
+
+
+def _estimates(env) -> list[np.ndarray]:
+    c = getattr(env, "controller", None)
+    if c is None:
+        return []
+    out = [np.asarray(c.phi_hat)]
+    if hasattr(c, "motor_inertia_hat"):
+        out.append(np.asarray(c.motor_inertia_hat))
+    if getattr(c, "q_r", None) is not None:
+        out += [c.q_r, c.qd_r]
+    return out
+
+
+def _run_both(ref, fast, actions: np.ndarray, seed: int, prepare=None) -> dict:
+    """Step both envs with the same actions until the episode ends; assert equality at every step."""
+    o_r, _ = ref.reset(seed=seed)
+    o_f, _ = fast.reset(seed=seed)
+    assert fast.compiled, fast.compiled_reason
+    assert not ref.compiled
+    np.testing.assert_array_equal(o_r, o_f)
+    if prepare is not None:
+        prepare(ref)
+        prepare(fast)
+    last = {}
+    for k, a in enumerate(actions):
+        r = ref.step(a)
+        f = fast.step(a)
+        where = f"step {k}"
+        np.testing.assert_allclose(f[0], r[0], **TOL, err_msg=where)
+        assert math.isclose(f[1], r[1], rel_tol=1e-12, abs_tol=1e-12), where
+        assert f[2:4] == r[2:4], where
+        ir, if_ = r[4], f[4]
+        assert set(ir) == set(if_), where
+        for key in _INFO_ARRAYS + ("vdc_torque", "residual_torque"):
+            if key in ir:
+                np.testing.assert_allclose(if_[key], ir[key], **TOL, err_msg=f"{where} {key}")
+        for key in _INFO_SCALARS:
+            if key in ir:
+                a_, b_ = float(ir[key]), float(if_[key])
+                assert (math.isnan(a_) and math.isnan(b_)) or math.isclose(a_, b_, rel_tol=1e-12, abs_tol=1e-12), \
+                    f"{where} {key}: {a_} vs {b_}"  # fmt: skip
+        assert if_.get("failure") == ir.get("failure"), where
+        for x, y in zip(_estimates(fast), _estimates(ref), strict=True):
+            np.testing.assert_allclose(x, y, **TOL, err_msg=f"{where} estimates")
+        assert fast._nsub == ref._nsub, where
+        last = {"steps": k + 1, "info": ir, "terminated": r[2], "truncated": r[3], "nsub": ref._nsub}
+        if r[2] or r[3]:
+            break
+    return last
+
+
+CASES = {
+    "exo/intent-follow": ("ExoArm-v0", {"human_options": {"intent": "follow"}}, 0.3),
+    "exo/none": ("ExoArm-v0", {"human": "none"}, 0.3),
+    "exo/passive": ("ExoArm-v0", {"human": "passive"}, 0.3),
+    "residual/vdc-nal/intent-lead": ("ExoArmResidual-v0", {"controller": "vdc-nal",
+                                                           "human_options": {"intent": "lead"}}, 1.0),
+    "residual/vdc-nal-robust/intent-reach": ("ExoArmResidual-v0", {"controller": "vdc-nal-robust",
+                                                                   "human_options": {"intent": "reach"}}, 1.0),
+    "residual/vdc-projection/intent-random": ("ExoArmResidual-v0", {"controller": "vdc-projection",
+                                              "allow_inconsistent_estimates": True,
+                                              "human_options": {"intent": "random"}}, 1.0),
+    "residual/vdc-fixed/passive": ("ExoArmResidual-v0", {"controller": "vdc-fixed", "human": "passive"}, 1.0),
+    "residual/pd-gravity/intent-follow": ("ExoArmResidual-v0", {"controller": "pd-gravity"}, 1.0),
+    "residual/computed-torque/intent-reach": ("ExoArmResidual-v0", {"controller": "computed-torque",
+                                              "human_options": {"intent": "reach"}}, 1.0),
+    "residual/5dof/vdc-nal-robust/intent-random": ("ExoArmResidual-v0", {"xml_file": "exo_arm_5dof.xml",
+                                                   "human_options": {"intent": "random"}}, 1.0),
+    "exo/5dof/none": ("ExoArm-v0", {"xml_file": "exo_arm_5dof.xml", "human": "none"}, 0.3),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_compiled_equals_python_path(name: str) -> None:
+    """A whole episode (1.5 s, then 3 steps past the truncation on the Python path of both) with nonzero actions
+    (the full residual range in the residual env, observe_vdc_torque on)."""
+    env_id, kw, amp = CASES[name]
+    kw = {"episode_duration": 1.5, **kw}
+    if env_id == "ExoArmResidual-v0":
+        kw["observe_vdc_torque"] = True
+    ref, fast = _pair(env_id, **kw)
+    n = ref.model.nu
+    seed = 7 if "random" in name else 2
+    last = _run_both(ref, fast, amp * _actions(n, 200, seed), seed)
+    assert last["truncated"] and not last["terminated"], last
+    for a in amp * _actions(n, 3, seed + 1):  # past the tabulated episode: the Python path, still equal
+        r, f = ref.step(a), fast.step(a)
+        np.testing.assert_allclose(f[0], r[0], **TOL)
+
+
+def test_paper_law_diverging_under_bang_bang_residuals_ends_at_the_same_substep() -> None:
+    """VDC-NAL (the paper's law, not the robust one) under a conflicting "reach" with bang-bang residuals at 30 % of
+    the limits: on seed 10 an estimate blows up in the middle of an agent step; both paths stop at that substep
+    with the same message."""
+    ref, fast = _pair("ExoArmResidual-v0", controller="vdc-nal", residual_scale=0.3, episode_duration=3.0,
+                      human_options={"intent": "reach"})  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        last = _run_both(ref, fast, _actions(7, 300, 10, "bang-bang"), 10)
+    assert last["terminated"] and last["info"]["unstable"], last
+    assert "link" in last["info"]["failure"], last
+    assert last["nsub"] % 10 != 0  # it ended inside a step, not at its end
+    r, f = ref.step(np.zeros(7, np.float32)), fast.step(np.zeros(7, np.float32))  # stays terminal
+    assert r[2] and f[2] and r[4]["failure"] == f[4]["failure"]
+
+
+def _huge_mass(env) -> None:
+    c = env.controller  # the NAL factor F (L̂ = F Fᵀ) scaled so that link 4's mass estimate is 1e300 kg
+    F = c._S[3, S_F : S_F + 16].reshape(4, 4)
+    F[3, :] *= math.sqrt(1e300 / c._S[3, S_PHI])
+    c._S[3, S_PHI : S_PHI + 10] = phi_from_pseudo_inertia(F @ F.T)
+
+
+def _infinite_motor(env) -> None:
+    env.controller._S[2, S_IM] = np.inf
+
+
+def _fast_joint(env) -> None:
+    env.data.qvel[1] = 150.0  # above max_joint_velocity
+
+
+def _nan_state(env) -> None:
+    env.data.qpos[4] = np.nan
+
+
+@pytest.mark.parametrize(
+    ("controller", "prepare", "expect"),
+    [
+        ("vdc-nal", _huge_mass, "link 4"),
+        ("vdc-nal-robust", _infinite_motor, "motor"),
+        ("vdc-projection", _infinite_motor, "non-finite torque at joints [3]"),
+        ("pd-gravity", _fast_joint, "joint 2 speed"),
+        ("vdc-nal", _nan_state, "non-finite qpos"),
+    ],
+)
+def test_forced_failures_end_alike(controller: str, prepare, expect: str) -> None:
+    """A huge or infinite estimate, a joint speed above the limit, a NaN state: same substep, same message."""
+    kw = {"allow_inconsistent_estimates": True} if controller == "vdc-projection" else {}
+    ref, fast = _pair("ExoArmResidual-v0", controller=controller, episode_duration=0.5, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        last = _run_both(ref, fast, _actions(7, 50, 3), 3, prepare=prepare)
+    assert last["terminated"] and expect in last["info"]["failure"], last
+
+
+def test_bad_actions_and_the_switch() -> None:
+    """NaN actions raise the same ValueError on both paths; compiled=False is the Python path."""
+    ref, fast = _pair("ExoArmResidual-v0", episode_duration=0.5)
+    ref.reset(seed=0)
+    fast.reset(seed=0)
+    bad = np.array([0, 0, np.nan, 0, 0, 0, 0], dtype=np.float32)
+    for env in (ref, fast):
+        with pytest.raises(ValueError, match=r"indices \[2\]"):
+            env.step(bad)
+        with pytest.raises(ValueError, match="shape"):
+            env.step(np.zeros(3, np.float32))
+    assert fast.compiled and not ref.compiled and ref.compiled_reason == "compiled=False"
+    slow = gym.make("ExoArmResidual-v0", controller_backend="reference", episode_duration=0.5).unwrapped
+    slow.reset(seed=0)
+    assert not slow.compiled and "reference" in slow.compiled_reason
+    with pytest.raises(ValueError, match="compiled"):
+        gym.make("ExoArm-v0", compiled="yes")
