@@ -10,9 +10,15 @@ controller_step_us / mj_step_us. Each figure is the median over ``--repeats`` bl
 (time.perf_counter). The controller is timed on a recorded closed-loop sequence of states and targets, so
 the timed loop contains only the controller call.
 
-Structure: one ``bench_*`` function per figure returning a dict; ``main(argv)`` collects them. More benchmarks
-(e.g. env throughput of ExoArmResidual-v0 vs Pusher-v5) can be added as further ``bench_*`` functions and
-registered in ``BENCHMARKS``.
+The envs (``bench_envs``): one ``step`` of ExoArmResidual-v0 (``residual_step_us``, VDC at each of its 10
+substeps, the compiled substep loop unless ``--python-path``), of ExoArm-v0 (``exo_step_us``) and of Pusher-v5
+(``pusher_step_us``), timed in interleaved blocks in this one process so that the ratios ``residual_over_pusher``
+and ``exo_over_pusher`` see the same machine load; the same for ``reset`` (``reset_ms``, ``pusher_reset_ms``); and
+SubprocVecEnv scaling. Training (``bench_training``): short SB3 PPO and SAC runs with default hyperparameters,
+``torch.set_num_threads(1)``, on ExoArmResidual-v0 and on Pusher-v5 (``ppo_steps_per_s``,
+``ppo_pusher_steps_per_s``, ``sac_steps_per_s``, ``sac_pusher_steps_per_s``).
+
+Structure: one ``bench_*`` function per figure returning a dict; ``main(argv)`` collects them (``--only``).
 """
 
 from __future__ import annotations
@@ -156,26 +162,54 @@ def bench_fast_kernel(steps: int = 2000, repeats: int = 7) -> dict:
     return {"fast_kernel_call_us": _median_us(run, steps, repeats)}
 
 
-def _env_step_us(env_id: str, steps: int, repeats: int, **kwargs) -> float:
-    """Median µs per ``step`` of one env (zero action), resetting whenever an episode ends."""
+def _make_env(env_id: str, python_path: bool = False):
     import gymnasium as gym
 
     import exo_gym  # noqa: F401
 
-    env = gym.make(env_id, **kwargs)
-    env.reset(seed=0)
-    zero = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    kwargs = {"compiled": False} if python_path and env_id.startswith("ExoArm") else {}
+    return gym.make(env_id, **kwargs)
 
-    def one() -> None:
-        _, _, term, trunc, _ = env.step(zero)
-        if term or trunc:
-            env.reset()
 
-    for _ in range(50):
-        one()
-    us = _median_us(one, steps, repeats)
-    env.close()
-    return us
+def _env_steps_us(env_ids: list[str], steps: int, repeats: int, python_path: bool = False) -> dict[str, float]:
+    """Median µs per ``step`` (zero action; a reset whenever an episode ends, not timed) of each env, the envs timed
+    in interleaved blocks of ``steps`` steps so that all see the same machine load."""
+    envs = {e: _make_env(e, python_path) for e in env_ids}
+    times: dict[str, list[float]] = {e: [] for e in env_ids}
+    for env in envs.values():
+        env.reset(seed=0)
+    zeros = {e: np.zeros(env.action_space.shape, dtype=env.action_space.dtype) for e, env in envs.items()}
+    for r in range(repeats + 1):
+        for e, env in envs.items():
+            zero, total, done = zeros[e], 0.0, 0
+            while done < steps:
+                t0 = time.perf_counter()
+                for _ in range(steps - done):
+                    done += 1
+                    _, _, term, trunc, _ = env.step(zero)
+                    if term or trunc:
+                        break
+                total += time.perf_counter() - t0
+                if term or trunc:
+                    env.reset()
+            if r:  # the first block warms up
+                times[e].append(total / steps * 1e6)
+    for env in envs.values():
+        env.close()
+    return {e: statistics.median(t) for e, t in times.items()}
+
+
+def _reset_ms(env_ids: list[str], resets: int, python_path: bool = False) -> dict[str, float]:
+    """Median ms per ``reset(seed=k)`` of each env, interleaved."""
+    envs = {e: _make_env(e, python_path) for e in env_ids}
+    times: dict[str, list[float]] = {e: [] for e in env_ids}
+    for k in range(resets + 1):
+        for e, env in envs.items():
+            t0 = time.perf_counter()
+            env.reset(seed=k)
+            if k:
+                times[e].append((time.perf_counter() - t0) * 1e3)
+    return {e: statistics.median(t) for e, t in times.items()}
 
 
 def _vec_env_steps_per_s(env_id: str, n_envs: int, steps: int) -> float:
@@ -199,15 +233,26 @@ def _vec_env_steps_per_s(env_id: str, n_envs: int, steps: int) -> float:
     return rate
 
 
-def bench_envs(steps: int = 300, repeats: int = 5, vec_steps: int = 500) -> dict:
-    """ExoArmResidual-v0 (VDC-NAL at every one of its 10 substeps, default human) beside Pusher-v5, in this process,
-    and both under SubprocVecEnv on 2 processes vs a single-process DummyVecEnv."""
+def bench_envs(steps: int = 300, repeats: int = 5, vec_steps: int = 500, python_path: bool = False) -> dict:
+    """ExoArmResidual-v0 (its default controller at every one of its 10 substeps, default human) and ExoArm-v0 beside
+    Pusher-v5, interleaved in this process; resets; and the envs under SubprocVecEnv on 2 processes vs a
+    single-process DummyVecEnv."""
+    ids = ["ExoArmResidual-v0", "ExoArm-v0", "Pusher-v5"]
+    step_us = _env_steps_us(ids, steps, repeats, python_path)
+    reset = _reset_ms(["ExoArmResidual-v0", "Pusher-v5"], 3 * repeats, python_path)
     res = {
-        "residual_env_step_us": _env_step_us("ExoArmResidual-v0", steps, repeats),
-        "exo_arm_env_step_us": _env_step_us("ExoArm-v0", steps, repeats),
-        "pusher_v5_step_us": _env_step_us("Pusher-v5", steps, repeats),
+        "compiled": not python_path,
+        "residual_step_us": step_us["ExoArmResidual-v0"],
+        "exo_step_us": step_us["ExoArm-v0"],
+        "pusher_step_us": step_us["Pusher-v5"],
+        "reset_ms": reset["ExoArmResidual-v0"],
+        "pusher_reset_ms": reset["Pusher-v5"],
     }
-    res["residual_over_pusher"] = res["residual_env_step_us"] / res["pusher_v5_step_us"]
+    res["residual_over_pusher"] = res["residual_step_us"] / res["pusher_step_us"]
+    res["exo_over_pusher"] = res["exo_step_us"] / res["pusher_step_us"]
+    # the names of the earlier benchmark
+    res["residual_env_step_us"], res["exo_arm_env_step_us"] = res["residual_step_us"], res["exo_step_us"]
+    res["pusher_v5_step_us"] = res["pusher_step_us"]
     for env_id, key in (("ExoArmResidual-v0", "residual"), ("Pusher-v5", "pusher")):
         one = _vec_env_steps_per_s(env_id, 1, vec_steps)
         two = _vec_env_steps_per_s(env_id, 2, vec_steps)
@@ -217,12 +262,51 @@ def bench_envs(steps: int = 300, repeats: int = 5, vec_steps: int = 500) -> dict
     return res
 
 
+def _train_steps_per_s(algo: str, env_id: str, steps: int, python_path: bool = False) -> float:
+    """Env steps/s of ``steps`` steps of SB3 ``algo`` (default hyperparameters, one env, one torch thread)."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+
+    torch.set_num_threads(1)
+    env = _make_env(env_id, python_path)
+    cls = {"ppo": PPO, "sac": SAC}[algo]
+    kw = {"n_steps": 1024, "batch_size": 64} if algo == "ppo" else {"learning_starts": 100}
+    model = cls("MlpPolicy", env, seed=0, device="cpu", verbose=0, **kw)
+    model.learn(total_timesteps=min(steps, 256) if algo == "ppo" else 120)  # warm-up (and numba cache load)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    rate = steps / (time.perf_counter() - t0)
+    env.close()
+    return rate
+
+
+def bench_training(ppo_steps: int = 4096, sac_steps: int = 600, python_path: bool = False) -> dict:
+    """PPO and SAC training steps/s on ExoArmResidual-v0 next to the same algorithm on Pusher-v5 (same process)."""
+    res = {}
+    for algo, steps in (("ppo", ppo_steps), ("sac", sac_steps)):
+        res[f"{algo}_steps_per_s"] = _train_steps_per_s(algo, "ExoArmResidual-v0", steps, python_path)
+        res[f"{algo}_pusher_steps_per_s"] = _train_steps_per_s(algo, "Pusher-v5", steps, python_path)
+        res[f"{algo}_over_pusher"] = res[f"{algo}_steps_per_s"] / res[f"{algo}_pusher_steps_per_s"]
+    return res
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
     "envs": bench_envs,
+    "training": bench_training,
     "mj_step": bench_mj_step,
     "controller": bench_controller,
     "fast_kernel": bench_fast_kernel,
 }
+
+
+def _load_average() -> float | None:
+    """The machine's 1-minute load average at the end of the run (the figures are noisy when it exceeds the cores)."""
+    try:
+        import os
+
+        return os.getloadavg()[0]
+    except (OSError, AttributeError):
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -233,6 +317,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--law", choices=["nal", "nal-robust", "projection", "fixed"], default="nal",
                         help="law of the fast/reference comparison")
     parser.add_argument("--only", nargs="*", choices=sorted(BENCHMARKS), help="run only these benchmarks")
+    parser.add_argument("--python-path", action="store_true",
+                        help="envs on the Python reference path (compiled=False) instead of the compiled loop")
     args = parser.parse_args(argv)
 
     res: dict = {}
@@ -244,7 +330,11 @@ def main(argv: list[str] | None = None) -> int:
     if "fast_kernel" in selected:
         res.update(bench_fast_kernel(steps=2 * args.steps, repeats=args.repeats))
     if "envs" in selected:
-        res.update(bench_envs(steps=max(args.steps // 3, 50), repeats=max(args.repeats // 2, 3)))
+        res.update(bench_envs(steps=max(args.steps // 3, 50), repeats=max(args.repeats // 2, 3),
+                              python_path=args.python_path))  # fmt: skip
+    if "training" in selected:
+        res.update(bench_training(python_path=args.python_path))
+    res["load_average_1min"] = _load_average()
     if "controller_step_us" in res and "mj_step_us" in res:
         res["controller_over_mj_step"] = res["controller_step_us"] / res["mj_step_us"]
         res["robust_over_mj_step"] = res["robust_step_us"] / res["mj_step_us"]
@@ -266,10 +356,20 @@ def main(argv: list[str] | None = None) -> int:
         "robust_boundary_step_us": "robust NAL step, box active every step [µs]",
         "robust_boundary_over_mj_step": "  ÷ mj_step",
         "reference_over_fast": "reference / fast",
-        "residual_env_step_us": "ExoArmResidual-v0 step (10 substeps) [µs]",
-        "exo_arm_env_step_us": "ExoArm-v0 step (10 substeps) [µs]",
-        "pusher_v5_step_us": "Pusher-v5 step [µs]",
+        "residual_step_us": "ExoArmResidual-v0 step (10 substeps) [µs]",
+        "exo_step_us": "ExoArm-v0 step (10 substeps) [µs]",
+        "pusher_step_us": "Pusher-v5 step [µs]",
         "residual_over_pusher": "ExoArmResidual-v0 / Pusher-v5 step time",
+        "exo_over_pusher": "ExoArm-v0 / Pusher-v5 step time",
+        "reset_ms": "ExoArmResidual-v0 reset [ms]",
+        "pusher_reset_ms": "Pusher-v5 reset [ms]",
+        "ppo_steps_per_s": "PPO on ExoArmResidual-v0 [steps/s]",
+        "ppo_pusher_steps_per_s": "PPO on Pusher-v5 [steps/s]",
+        "ppo_over_pusher": "  ratio",
+        "sac_steps_per_s": "SAC on ExoArmResidual-v0 [steps/s]",
+        "sac_pusher_steps_per_s": "SAC on Pusher-v5 [steps/s]",
+        "sac_over_pusher": "  ratio",
+        "load_average_1min": "machine load average (1 min)",
         "residual_dummy1_steps_per_s": "ExoArmResidual-v0 DummyVecEnv(1) [steps/s]",
         "residual_subproc2_steps_per_s": "ExoArmResidual-v0 SubprocVecEnv(2) [steps/s]",
         "residual_subproc2_speedup": "  speed-up on 2 processes",
@@ -278,7 +378,7 @@ def main(argv: list[str] | None = None) -> int:
         "pusher_subproc2_speedup": "  speed-up on 2 processes",
     }
     for key, label in labels.items():
-        if key in res:
+        if res.get(key) is not None:
             print(f"  {label:<42s} {res[key]:10.3f}")
     return 0
 
