@@ -18,6 +18,7 @@ import numpy as np
 
 from controllers.rotations import quat_from_mat
 from controllers.trajectory import CartesianTarget, PoseTrajectory, SampledTrajectory
+from exo_gym.compiled.tabulate import FastSampledTrajectory
 from exo_gym.model import EXO_COMFORT_RANGE_DEG, EXO_JOINT_NAMES, ArmSpec, comfort_range
 
 #: Comfortable sub-range (deg) of the bundled 7-DoF arm's joints, in joint order (inside the limits of
@@ -125,7 +126,15 @@ class PoseTrackingTask:
         self.trajectory, self.waypoint_qpos = self.draw_waypoints(rng, q0, self.config.episode_duration)
         # tabulate the desired motion at every physics substep of the episode (the env samples it each substep)
         dt = float(self.model.opt.timestep)
-        self._table = SampledTrajectory(self.trajectory, dt, int(round(self.config.episode_duration / dt)) + 2)
+        # (the compiled twin of controllers.trajectory.sample_many: the same numbers, a fraction of the time)
+        self._table = FastSampledTrajectory(self.trajectory, dt, int(round(self.config.episode_duration / dt)) + 2)
+
+    @property
+    def table(self) -> SampledTrajectory:
+        """The desired motion tabulated at every physics substep of the episode (after ``reset``)."""
+        if self.trajectory is None:
+            raise RuntimeError("call reset() before reading the table")
+        return self._table
 
     def target(self, t: float) -> CartesianTarget:
         if self.trajectory is None:

@@ -197,3 +197,24 @@ def test_bad_actions_and_the_switch() -> None:
     assert not slow.compiled and "reference" in slow.compiled_reason
     with pytest.raises(ValueError, match="compiled"):
         gym.make("ExoArm-v0", compiled="yes")
+
+
+@pytest.mark.parametrize("intent", ["follow", "lead", "reach"])
+def test_compiled_tables_equal_numpy_tabulation(intent: str) -> None:
+    """The reset's tables (``FastSampledTrajectory``, the disturbance at each substep) are the bits of the numpy
+    tabulation (``controllers.trajectory.SampledTrajectory``, ``Human.disturbance``)."""
+    from controllers.trajectory import SampledTrajectory
+    from exo_gym.compiled.disturbance import disturbance_at
+
+    env = gym.make("ExoArm-v0", human_options={"intent": intent, "n_noise_sines": 11}).unwrapped
+    for seed in range(3):
+        env.reset(seed=seed)
+        for fast in (env.task.table, env.human.intended_table):
+            ref = SampledTrajectory(fast.traj, fast.dt, fast.n, shift=fast.shift)
+            for name in ("pos", "quat", "twist", "accel"):
+                np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+        p, table, out = env.human.params, env.human.disturbance_table(), np.zeros(6)
+        for k in range(0, len(table), 97):
+            disturbance_at(k * env.model.opt.timestep, p.noise_freqs, p.noise_phases, p.noise_amps, p.tremor_amp,
+                           p.tremor_freq, p.tremor_phase, p.tremor_dir, out)  # fmt: skip
+            np.testing.assert_array_equal(out, table[k])

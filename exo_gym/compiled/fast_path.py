@@ -107,7 +107,7 @@ class CompiledStepper:
     def bind(self) -> None:
         """Point at this episode's tabulated target and person (after ``env.reset``)."""
         env = self.env
-        task = env.task._table
+        task = env.task.table
         human = env.human
         self.cfg[L.CF_INTENT] = 1.0 if human.mode == "intent" else 0.0
         rows = task.n

@@ -19,6 +19,7 @@ import numpy as np
 
 from controllers.rotations import orientation_error
 from controllers.trajectory import CartesianTarget, SampledTrajectory
+from exo_gym.compiled.tabulate import FastSampledTrajectory
 from exo_gym.human.config import HumanConfig
 from exo_gym.human.intents import Intent, TaskLike
 from exo_gym.human.params import HumanParams
@@ -111,7 +112,7 @@ class Human:
             trajectory, delay = intent.motion(rng, task, q0, p)
             n = 1 if n_substeps is None else int(n_substeps)
             dt = float(self.model.opt.timestep)
-            self._intended_table = SampledTrajectory(trajectory, dt, n, shift=delay)
+            self._intended_table = FastSampledTrajectory(trajectory, dt, n, shift=delay)
             self.params = p
             self._disturbance_rows = n  # tabulated on first use: the compiled env evaluates it per substep instead
         self.params = p
