@@ -55,3 +55,9 @@ def evaluate_baseline(argv: Sequence[str] | None = None) -> dict[str, Any]:
         except ValueError as exc:
             parser.error(f"--agent {run_dir}: {exc}")
     return run(args, agents)
+
+
+def evaluate_baseline_cli(argv: Sequence[str] | None = None) -> int:
+    """The ``exo-gym-evaluate`` console script: ``evaluate_baseline`` with exit status 0 on success."""
+    evaluate_baseline(argv)
+    return 0
