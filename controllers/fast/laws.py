@@ -257,17 +257,22 @@ def _box_projection(C, i, rho, wi, X):
 
 
 @njit(cache=True)
-def _pseudo_inertia_pd(S, i, X):
-    """Whether L̂ = f(φ̂_i) (eq. 16) is positive definite: a 4×4 Cholesky factorisation with positive pivots."""
-    p = S[i, S_PHI:S_PHI + 10]
+def _pseudo_inertia_into(p, A):
+    """A (16, row-major) = L = f(φ) = [[Σ, h], [hᵀ, m]], Σ = ½ tr(Ī) 1 − Ī (eq. 16; ``rigid_body.pseudo_inertia``)."""
     half_tr = 0.5 * (p[4] + p[5] + p[6])
-    A = X[X_MS:X_MS + 16]
     A[0], A[5], A[10], A[15] = half_tr - p[4], half_tr - p[5], half_tr - p[6], p[0]
     A[1] = A[4] = -p[7]
     A[6] = A[9] = -p[8]
     A[2] = A[8] = -p[9]
     A[3], A[7], A[11] = p[1], p[2], p[3]
     A[12], A[13], A[14] = p[1], p[2], p[3]
+
+
+@njit(cache=True)
+def _pseudo_inertia_pd(S, i, X):
+    """Whether L̂ = f(φ̂_i) (eq. 16) is positive definite: a 4×4 Cholesky factorisation with positive pivots."""
+    A = X[X_MS:X_MS + 16]
+    _pseudo_inertia_into(S[i, S_PHI:S_PHI + 10], A)
     for j in range(4):
         d = A[5 * j]
         for k in range(j):
@@ -300,21 +305,13 @@ def min_eig_pseudo_inertias(phi):
         if not finite:
             res[i] = np.nan
             continue
-        half_tr = 0.5 * (p[4] + p[5] + p[6])
-        A = X[X_M4:X_M4 + 16]
-        A[0], A[5], A[10], A[15] = half_tr - p[4], half_tr - p[5], half_tr - p[6], p[0]
-        A[1] = A[4] = -p[7]
-        A[6] = A[9] = -p[8]
-        A[2] = A[8] = -p[9]
-        A[3], A[7], A[11] = p[1], p[2], p[3]
-        A[12], A[13], A[14] = p[1], p[2], p[3]
+        _pseudo_inertia_into(p, X[X_M4:X_M4 + 16])
         _jacobi4(X)
         m = X[X_D4]
         for k in range(1, 4):
             m = min(m, X[X_D4 + k])
         res[i] = m
     return res
-
 
 
 @njit(cache=True)
