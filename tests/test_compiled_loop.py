@@ -160,6 +160,10 @@ def _nan_state(env) -> None:
     env.data.qpos[4] = np.nan
 
 
+def _huge_qpos(env) -> None:
+    env.data.qpos[0] = 2e10  # finite, but beyond MuJoCo's mjMAXVAL: mj_step1 warns BADQPOS (and resets the data)
+
+
 @pytest.mark.parametrize(
     ("controller", "prepare", "expect"),
     [
@@ -168,6 +172,7 @@ def _nan_state(env) -> None:
         ("vdc-projection", _infinite_motor, "non-finite torque at joints [3]"),
         ("pd-gravity", _fast_joint, "joint 2 speed"),
         ("vdc-nal", _nan_state, "non-finite qpos"),
+        ("computed-torque", _huge_qpos, "MuJoCo warning BADQPOS"),
     ],
 )
 def test_forced_failures_end_alike(controller: str, prepare, expect: str) -> None:

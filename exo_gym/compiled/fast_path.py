@@ -26,6 +26,12 @@ from exo_gym.compiled.mujoco_capi import data_address, function_addresses, model
 _NOTICE_GIVEN: set[str] = set()
 
 
+def _address(x: np.ndarray) -> int:
+    if x.dtype != np.float64 or not x.flags.c_contiguous:
+        raise ValueError("the compiled loop reads MjData arrays that must be C-contiguous float64")
+    return int(x.ctypes.data)
+
+
 def notice_once(reason: str) -> None:
     """One warning per process and reason that the env runs on the Python path."""
     if reason not in _NOTICE_GIVEN:
@@ -65,8 +71,21 @@ class CompiledStepper:
         n = env.model.nu
         self.n = n
         self._data = d
-        self.addr = np.array([model_address(m), data_address(d), *function_addresses()], dtype=np.int64)
-        self.views = (d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied, d.site_xpos, d.site_xmat, d.warning.number)
+        P = np.zeros(L.PW, dtype=np.int64)
+        P[L.P_M:L.P_FV + 1] = (model_address(m), data_address(d), *function_addresses())
+        views = (d.qpos, d.qvel, d.qacc, d.ctrl, d.qfrc_applied, d.site_xpos, d.site_xmat)
+        for k, v in zip(range(L.P_QPOS, L.P_XMAT + 1), views, strict=True):
+            P[k] = _address(v)
+        warn = d.warning.number  # a strided view: the counts inside mjData's mjWarningStat structs
+        if warn.dtype != np.int32 or warn.ndim != 1 or warn.strides[0] % 4:
+            raise ValueError("MjData.warning.number is not an int32 view")
+        self._warn_stride = warn.strides[0] // 4
+        P[L.P_WARN], P[L.P_NWARN] = warn.ctypes.data, (warn.shape[0] - 1) * self._warn_stride + 1
+        if not (m.nq == m.nv == n and d.site_xpos.shape[1] == 3):
+            raise ValueError("the compiled loop needs nq == nv == nu (a hinge chain)")
+        P[L.P_NV], P[L.P_NSITE] = m.nv, m.nsite
+        self.P = P
+        self._keep: tuple = (views, warn)
         cfg = np.zeros(L.CFW)
         cfg[L.CF_DT] = float(m.opt.timestep)
         cfg[L.CF_MAXV] = env._max_joint_velocity
@@ -76,7 +95,7 @@ class CompiledStepper:
         cfg[L.CF_WPOS], cfg[L.CF_WORI], cfg[L.CF_WCTRL] = env._pos_error_weight, env._ori_error_weight, \
             env._ctrl_cost_weight  # fmt: skip
         cfg[L.CF_SPOS], cfg[L.CF_SORI] = env._success_pos_threshold, env._success_ori_threshold
-        cfg[L.CF_WARN0], cfg[L.CF_WARN1], cfg[L.CF_WARN2] = _WARNINGS
+        cfg[L.CF_WARN0], cfg[L.CF_WARN1], cfg[L.CF_WARN2] = (w * self._warn_stride for w in _WARNINGS)
         cfg[L.CF_OBJ_SITE] = int(mujoco.mjtObj.mjOBJ_SITE)
         if kind == L.CTRL_VDC:
             adapter = env.low_level_controller
@@ -89,18 +108,32 @@ class CompiledStepper:
         else:
             self.kernel_arrays = (np.zeros((1, CW)), np.zeros(GW), np.zeros((1, SW)), np.zeros((1, WW)), np.zeros(XW))
             size = 1
+        self._bind_kernel()
         self._out_size = size
         self.outj = np.zeros(size)
         base = env.low_level_controller.controller if kind in (L.CTRL_PD, L.CTRL_CT) else None
         self.base = base
-        self.kp = np.ascontiguousarray(base.kp, dtype=np.float64) if base is not None else np.zeros(n)
-        self.kd = np.ascontiguousarray(base.kd, dtype=np.float64) if base is not None else np.zeros(n)
-        self.qr, self.qdr = np.zeros(n), np.zeros(n)
-        self.a, self.ll, self.llbad, self.tau = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-        self.wrench, self.sat = np.zeros(6), np.zeros(n)
-        self.obs = np.zeros(env.obs_layout.size)
-        self.res = np.zeros(L.RSW)
+        self.base_arrays = np.zeros((4, n))  # kp, kd, q_r, q̇_r
+        if base is not None:
+            self.base_arrays[0], self.base_arrays[1] = base.kp, base.kd
+        self.qr, self.qdr = self.base_arrays[2], self.base_arrays[3]
+        size = env.obs_layout.size
+        self.buf = np.zeros(5 * n + 6 + L.RSW + size)
+        self.a, self.ll, self.llbad, self.tau = (self.buf[k * n:(k + 1) * n] for k in range(4))
+        self.sat, self.wrench = self.buf[4 * n:5 * n], self.buf[5 * n:5 * n + 6]
+        self.res, self.obs = self.buf[5 * n + 6:5 * n + 6 + L.RSW], self.buf[5 * n + 6 + L.RSW:]
         self.cnt = np.zeros(L.CNW, dtype=np.int64)
+
+    def _bind_kernel(self) -> None:
+        arrays = self.kernel_arrays
+        for k, (x, ndim) in zip(range(L.P_C, L.P_X + 1), zip(arrays, (2, 1, 2, 2, 1), strict=True), strict=True):
+            if x.dtype != np.float64 or not x.flags.c_contiguous or x.ndim != ndim:
+                raise ValueError("the kernel's packed arrays must be C-contiguous float64")
+            self.P[k] = x.ctypes.data
+        C, S = arrays[0], arrays[2]
+        if arrays[3].shape[0] != C.shape[0] or arrays[1].shape != (GW,) or arrays[4].shape != (XW,):
+            raise ValueError("the kernel's packed arrays do not have the layout of controllers.fast.layout")
+        self.P[L.P_ROWS_C], self.P[L.P_ROWS_S] = C.shape[0], S.shape[0]
         self.tables: tuple | None = None
         self._rows = 0
 
@@ -124,15 +157,27 @@ class CompiledStepper:
             trem = np.array([p.tremor_amp, p.tremor_freq, p.tremor_phase, *p.tremor_dir], dtype=np.float64)
             htab = (it.pos, it.quat, it.twist, p.noise_freqs, p.noise_phases, p.noise_amps, trem)
         else:
-            z = np.zeros((1, 6))
-            htab = (z[:, :3], z[:, :4], z, z, z, z[0], np.zeros(6))
-        self.tables = tuple(np.ascontiguousarray(x) for x in (task.pos, task.quat, task.twist, task.accel, *htab))
+            htab = (np.zeros((1, 3)), np.zeros((1, 4)), np.zeros((1, 6)), np.zeros((6, 1)), np.zeros((6, 1)),
+                    np.zeros(6), np.zeros(6))  # fmt: skip
+        tables = tuple(np.ascontiguousarray(x, dtype=np.float64) for x in (task.pos, task.quat, task.twist,
+                                                                          task.accel, *htab))  # fmt: skip
+        for k, x in zip(range(L.P_TPOS, L.P_DTREM + 1), tables, strict=True):
+            self.P[k] = x.ctypes.data
+        self.P[L.P_ROWS_T], self.P[L.P_ROWS_H] = tables[0].shape[0], tables[4].shape[0]
+        self.P[L.P_M_SINES] = tables[7].shape[1]
+        if tables[7].shape != tables[8].shape or tables[7].shape[0] != 6:
+            raise ValueError("the person's noise frequencies and phases must both be (6, m)")
+        self.tables = tables  # held: the loop reads them by address
         self._rows = rows
 
     def step(self, action: np.ndarray) -> tuple | None:
         env = self.env
         if self.tables is None or env._nsub + env.frame_skip >= self._rows or env.data is not self._data:
             return None
+        if self.kernel is not None and (self.kernel._S is not self.kernel_arrays[2] or self.kernel._Wk is not
+                                        self.kernel_arrays[3]):  # fmt: skip
+            self.kernel_arrays = (self.kernel._C, self.kernel._G, self.kernel._S, self.kernel._Wk, self.kernel._X)
+            self._bind_kernel()
         base = self.base
         cnt = self.cnt
         cnt[L.CN_NSUB] = env._nsub
@@ -146,9 +191,9 @@ class CompiledStepper:
         out = np.empty(self._out_size)
         limits = np.ascontiguousarray(env.torque_limits, dtype=np.float64)  # read per step: they may be changed
         scale = np.ascontiguousarray(env._action_scale, dtype=np.float64)
-        stop = L.env_step(self.addr, *self.views, self.cfg, limits, scale, action, *self.tables,
-                          *self.kernel_arrays, out, self.outj, self.kp, self.kd, self.qr, self.qdr, self.a, self.ll,
-                          self.llbad, self.tau, self.wrench, self.sat, self.obs, self.res, cnt)  # fmt: skip
+        if limits.shape != (self.n,) or scale.shape != (self.n,):
+            raise ValueError(f"torque limits and action scale must have shape ({self.n},)")
+        stop = L.env_step(self.P, self.cfg, limits, scale, action, out, self.outj, self.base_arrays, self.buf, cnt)
         if stop == L.STOP_BAD_ACTION:
             bad = np.flatnonzero(~np.isfinite(action))
             raise ValueError(f"action has non-finite entries at indices {bad.tolist()}: {action[bad].tolist()}")

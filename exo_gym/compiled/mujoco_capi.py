@@ -134,3 +134,29 @@ def call_object_velocity(typingctx, fn, m, d, objtype, objid, res, flg_local):
         return context.get_dummy_value()
 
     return types.void(fn, m, d, objtype, objid, res, flg_local), codegen
+
+
+@intrinsic
+def f64_ptr(typingctx, addr):
+    """The address ``addr`` as a ``double*`` (for ``numba.carray``)."""
+    if not isinstance(addr, types.Integer):
+        return None
+    ptr = types.CPointer(types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(ptr))
+
+    return ptr(addr), codegen
+
+
+@intrinsic
+def i32_ptr(typingctx, addr):
+    """The address ``addr`` as an ``int*`` (for ``numba.carray``)."""
+    if not isinstance(addr, types.Integer):
+        return None
+    ptr = types.CPointer(types.int32)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(ptr))
+
+    return ptr(addr), codegen

@@ -22,15 +22,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import carray, njit
 
 from controllers.fast.laws import min_eig_pseudo_inertias
-from controllers.fast.layout import S_IM, S_PHI, ST_BAD_ESTIMATE, W_OFF
+from controllers.fast.layout import CW, GW, S_IM, S_PHI, ST_BAD_ESTIMATE, SW, W_OFF, WW, XW
 from controllers.fast.vdc import joint_step, task_step
 from exo_gym.compiled.disturbance import disturbance_at
 from exo_gym.compiled.human_wrench import human_wrench, orientation_error_into, quat_from_mat9
-from exo_gym.compiled.mujoco_capi import call_apply_ft, call_object_velocity, call_step
+from exo_gym.compiled.mujoco_capi import call_apply_ft, call_object_velocity, call_step, f64_ptr, i32_ptr
 
+# P: int64 addresses and shapes (see env_step)
+(P_M, P_D, P_F1, P_F2, P_FA, P_FV, P_QPOS, P_QVEL, P_QACC, P_CTRL, P_QFRC, P_XPOS, P_XMAT, P_WARN, P_TPOS, P_TQUAT,
+ P_TTWIST, P_TACCEL, P_HPOS, P_HQUAT, P_HTWIST, P_DFREQ, P_DPHASE, P_DAMP, P_DTREM, P_C, P_G, P_S, P_WK, P_X, P_NV,
+ P_NSITE, P_NWARN, P_ROWS_T, P_ROWS_H, P_M_SINES, P_ROWS_C, P_ROWS_S) = range(38)  # fmt: skip
+PW = 38
 # cfg: float64 configuration of the env
 (CF_DT, CF_MAXV, CF_SITE, CF_BODY, CF_SKIP, CF_INTENT, CF_KH, CF_BH, CF_KW, CF_BW, CF_FMAX, CF_TMAX, CF_CTRL,
  CF_ALLOW, CF_ADAPTM, CF_WPOS, CF_WORI, CF_WCTRL, CF_SPOS, CF_SORI, CF_WARN0, CF_WARN1, CF_WARN2,
@@ -45,6 +50,7 @@ CNW = 13
 # stop codes (what ended the step early; 0: all substeps done)
 STOP_OK, STOP_PRE_STATE, STOP_CONTROLLER, STOP_TORQUE, STOP_STATE2, STOP_WARNING, STOP_STATE1, STOP_BAD_ACTION = (
     0, 1, 2, 3, 4, 5, 6, 7)
+# buf: the outputs, a (n), ll (n), llbad (n), tau (n), sat (n), wrench (6), res (RSW), obs (the rest)
 # res: float64 results of a completed step
 RS_REWARD, RS_RPOS, RS_RORI, RS_RCTRL, RS_POSERR, RS_ORIERR, RS_SUCCESS, RS_MINEIG = range(8)
 RSW = 8
@@ -71,10 +77,39 @@ def _state_ok(qpos, qvel, qacc, maxv):
 
 
 @njit(cache=True)
-def env_step(addr, qpos, qvel, qacc, ctrl, qfrc, site_xpos, site_xmat, warn, cfg, limits, scale, action,
-             tpos, tquat, ttwist, taccel, hpos, hquat, htwist, dfreq, dphase, damp, dtrem, C, G, S, Wk, X, out, outj,
-             kp, kd, qr, qdr, a, ll, llbad, tau, wrench, sat, obs, res, cnt):  # fmt: skip
-    """``cfg[CF_SKIP]`` substeps of the env (see the module docstring); returns the stop code (also cnt[CN_STOP])."""
+def env_step(P, cfg, limits, scale, action, out, outj, base, buf, cnt):
+    """``cfg[CF_SKIP]`` substeps of the env; returns the stop code (also cnt[CN_STOP]).
+
+    The long-lived arrays come as addresses in ``P`` (P_*: MjData views, tables, the kernel's arrays, their
+    shapes; one int64 array to unbox instead of thirty arrays), ``base`` (4, n) holds the baselines' kp, kd,
+    q_r, q̇_r, and ``buf`` the outputs (BF_*)."""
+    n = limits.shape[0]
+    nw, ns, nt, nh, m = P[P_NV], P[P_NSITE], P[P_ROWS_T], P[P_ROWS_H], P[P_M_SINES]
+    qpos, qvel, qacc = carray(f64_ptr(P[P_QPOS]), (n,)), carray(f64_ptr(P[P_QVEL]), (n,)), \
+        carray(f64_ptr(P[P_QACC]), (n,))  # fmt: skip
+    ctrl, qfrc = carray(f64_ptr(P[P_CTRL]), (n,)), carray(f64_ptr(P[P_QFRC]), (nw,))
+    site_xpos, site_xmat = carray(f64_ptr(P[P_XPOS]), (ns, 3)), carray(f64_ptr(P[P_XMAT]), (ns, 9))
+    warn = carray(i32_ptr(P[P_WARN]), (P[P_NWARN],))
+    tpos, tquat = carray(f64_ptr(P[P_TPOS]), (nt, 3)), carray(f64_ptr(P[P_TQUAT]), (nt, 4))
+    ttwist, taccel = carray(f64_ptr(P[P_TTWIST]), (nt, 6)), carray(f64_ptr(P[P_TACCEL]), (nt, 6))
+    hpos, hquat = carray(f64_ptr(P[P_HPOS]), (nh, 3)), carray(f64_ptr(P[P_HQUAT]), (nh, 4))
+    htwist = carray(f64_ptr(P[P_HTWIST]), (nh, 6))
+    dfreq, dphase = carray(f64_ptr(P[P_DFREQ]), (6, m)), carray(f64_ptr(P[P_DPHASE]), (6, m))
+    damp, dtrem = carray(f64_ptr(P[P_DAMP]), (6,)), carray(f64_ptr(P[P_DTREM]), (6,))
+    C, G = carray(f64_ptr(P[P_C]), (P[P_ROWS_C], CW)), carray(f64_ptr(P[P_G]), (GW,))
+    S, Wk = carray(f64_ptr(P[P_S]), (P[P_ROWS_S], SW)), carray(f64_ptr(P[P_WK]), (P[P_ROWS_C], WW))
+    X = carray(f64_ptr(P[P_X]), (XW,))
+    return _env_step(P, qpos, qvel, qacc, ctrl, qfrc, site_xpos, site_xmat, warn, cfg, limits, scale, action,
+                     tpos, tquat, ttwist, taccel, hpos, hquat, htwist, dfreq, dphase, damp, dtrem, C, G, S, Wk, X,
+                     out, outj, base[0], base[1], base[2], base[3], buf[0:n], buf[n:2 * n], buf[2 * n:3 * n],
+                     buf[3 * n:4 * n], buf[5 * n:5 * n + 6], buf[4 * n:5 * n], buf[5 * n + 6 + RSW:],
+                     buf[5 * n + 6:5 * n + 6 + RSW], cnt)  # fmt: skip
+
+
+@njit(cache=True)
+def _env_step(addr, qpos, qvel, qacc, ctrl, qfrc, site_xpos, site_xmat, warn, cfg, limits, scale, action,
+              tpos, tquat, ttwist, taccel, hpos, hquat, htwist, dfreq, dphase, damp, dtrem, C, G, S, Wk, X, out, outj,
+              kp, kd, qr, qdr, a, ll, llbad, tau, wrench, sat, obs, res, cnt):  # fmt: skip
     n = limits.shape[0]
     m_addr, d_addr = addr[0], addr[1]
     fn_step1, fn_step2, fn_apply, fn_vel = addr[2], addr[3], addr[4], addr[5]
