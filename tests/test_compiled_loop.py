@@ -223,3 +223,30 @@ def test_compiled_tables_equal_numpy_tabulation(intent: str) -> None:
             disturbance_at(k * env.model.opt.timestep, p.noise_freqs, p.noise_phases, p.noise_amps, p.tremor_amp,
                            p.tremor_freq, p.tremor_phase, p.tremor_dir, out)  # fmt: skip
             np.testing.assert_array_equal(out, table[k])
+
+
+def test_copies_step_on_their_own_memory() -> None:
+    """A deep copy (gymnasium's EzPickle rebuilds the env) or a pickled env runs its own compiled loop on its own
+    MjData and estimates: stepping it leaves the original untouched, and all equal the Python path."""
+    import copy
+    import pickle
+
+    ref, fast = _pair("ExoArmResidual-v0", episode_duration=0.5)
+    ref.reset(seed=4)
+    fast.reset(seed=4)
+    twins = [copy.deepcopy(fast), pickle.loads(pickle.dumps(fast))]
+    q0, phi0 = fast.data.qpos.copy(), fast.controller.phi_hat
+    a = _actions(7, 5, 4)
+    outs = []
+    for twin in twins:
+        twin.reset(seed=4)
+        for x in a:
+            o_t = twin.step(x)[0]
+        assert twin.compiled
+        outs.append(o_t)
+    np.testing.assert_array_equal(fast.data.qpos, q0)
+    np.testing.assert_array_equal(fast.controller.phi_hat, phi0)
+    for x in a:
+        o_r, o_f = ref.step(x)[0], fast.step(x)[0]
+    for o in (o_f, *outs):
+        np.testing.assert_allclose(o, o_r, **TOL)

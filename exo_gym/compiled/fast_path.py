@@ -124,6 +124,10 @@ class CompiledStepper:
         self.res, self.obs = self.buf[5 * n + 6:5 * n + 6 + L.RSW], self.buf[5 * n + 6 + L.RSW:]
         self.cnt = np.zeros(L.CNW, dtype=np.int64)
 
+    def __deepcopy__(self, memo: dict) -> None:
+        """Not copied: the copy's addresses would point into the original's memory (the env rebuilds it)."""
+        return None
+
     def _bind_kernel(self) -> None:
         arrays = self.kernel_arrays
         for k, (x, ndim) in zip(range(L.P_C, L.P_X + 1), zip(arrays, (2, 1, 2, 2, 1), strict=True), strict=True):

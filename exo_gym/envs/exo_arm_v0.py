@@ -526,6 +526,9 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         return obs, float(r[L.RS_REWARD]), False, truncated, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._stepper is None and self._compiled_requested and self.compiled_reason == "":
+            self._stepper_for = ()  # a deep copy of the env: its own stepper, on its own memory
+            self._setup_compiled()
         if self._stepper is not None and not self._diverged:
             out = self._compiled_step(action)
             if out is not None:
