@@ -295,20 +295,40 @@ def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> li
 
 
 def benchmark_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The speed table (scripts/benchmark.py --json): controller, env step and reset beside Pusher-v5, training."""
     rows = [
         ("`mj_step` of the 7-DoF exo (µs)", "mj_step_us", ".2f"),
         ("VDC-NAL controller step, numba (µs)", "controller_step_us", ".2f"),
         ("controller step ÷ `mj_step`", "controller_over_mj_step", ".2f"),
+        ("robust NAL controller step, numba (µs)", "robust_step_us", ".2f"),
+        ("robust NAL step ÷ `mj_step`", "robust_over_mj_step", ".2f"),
         ("VDC-NAL controller step, reference numpy (µs)", "reference_step_us", ".0f"),
-        ("ExoArmResidual-v0 step, 10 substeps (µs)", "residual_env_step_us", ".0f"),
-        ("Pusher-v5 step (µs)", "pusher_v5_step_us", ".0f"),
-        ("ExoArmResidual-v0 ÷ Pusher-v5 step time", "residual_over_pusher", ".2f"),
+        ("ExoArmResidual-v0 step, 10 substeps (µs)", "residual_step_us", ".0f"),
+        ("ExoArm-v0 step, 10 substeps (µs)", "exo_step_us", ".0f"),
+        ("Pusher-v5 step (µs)", "pusher_step_us", ".0f"),
+        ("ExoArmResidual-v0 ÷ Pusher-v5 step time (aim ≤ 3)", "residual_over_pusher", ".2f"),
+        ("ExoArm-v0 ÷ Pusher-v5 step time (aim ≤ 2)", "exo_over_pusher", ".2f"),
+        ("ExoArmResidual-v0 reset (ms)", "reset_ms", ".2f"),
+        ("Pusher-v5 reset (ms)", "pusher_reset_ms", ".2f"),
+        ("PPO training on ExoArmResidual-v0 (steps/s)", "ppo_steps_per_s", ".0f"),
+        ("PPO training on Pusher-v5 (steps/s)", "ppo_pusher_steps_per_s", ".0f"),
+        ("SAC training on ExoArmResidual-v0 (steps/s)", "sac_steps_per_s", ".0f"),
+        ("SAC training on Pusher-v5 (steps/s)", "sac_pusher_steps_per_s", ".0f"),
         ("ExoArmResidual-v0 SubprocVecEnv(2) ÷ DummyVecEnv(1) throughput", "residual_subproc2_speedup", ".2f"),
         ("Pusher-v5 SubprocVecEnv(2) ÷ DummyVecEnv(1) throughput", "pusher_subproc2_speedup", ".2f"),
     ]
-    lines = [f"Measured in one process, medians of repeats; from `{source}`.", "", "| quantity | value |",
-             "|---|---|"]
+    if "residual_step_us" not in data and "residual_env_step_us" in data:  # a JSON of the earlier benchmark
+        data = {**data, "residual_step_us": data["residual_env_step_us"], "pusher_step_us": data["pusher_v5_step_us"]}
+    path = "the compiled substep loop (`exo_gym/compiled/`)" if data.get("compiled", False) else "the Python path"
+    load = data.get("load_average_1min")
+    lines = [f"Measured in one process on {path}, medians of interleaved repeats"
+             + (f", machine load average {load:.1f} at the end" if load is not None else "") + f"; from `{source}`.",
+             "", "| quantity | value |", "|---|---|"]  # fmt: skip
     lines += [f"| {label} | {format(data[key], spec)} |" for label, key, spec in rows if key in data]
+    if "ppo_steps_per_s" in data:
+        lines += ["", f"PPO on ExoArmResidual-v0 runs at {100 * data['ppo_over_pusher']:.0f} % of its speed on "
+                  f"Pusher-v5, SAC at {100 * data['sac_over_pusher']:.0f} % (default hyperparameters, one env, one "
+                  "torch thread)."]
     return lines
 
 
