@@ -175,8 +175,10 @@ def _huge_qpos(env) -> None:
         ("computed-torque", _huge_qpos, "MuJoCo warning BADQPOS"),
     ],
 )
-def test_forced_failures_end_alike(controller: str, prepare, expect: str) -> None:
-    """A huge or infinite estimate, a joint speed above the limit, a NaN state: same substep, same message."""
+def test_forced_failures_end_alike(controller: str, prepare, expect: str, tmp_path, monkeypatch) -> None:
+    """A huge or infinite estimate, a joint speed above the limit, a NaN state, a MuJoCo warning: same substep, same
+    message."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warnings to ./MUJOCO_LOG.TXT
     kw = {"allow_inconsistent_estimates": True} if controller == "vdc-projection" else {}
     ref, fast = _pair("ExoArmResidual-v0", controller=controller, episode_duration=0.5, **kw)
     with warnings.catch_warnings():
