@@ -252,3 +252,24 @@ def test_copies_step_on_their_own_memory() -> None:
         o_r, o_f = ref.step(x)[0], fast.step(x)[0]
     for o in (o_f, *outs):
         np.testing.assert_allclose(o, o_r, **TOL)
+
+
+def test_without_the_c_api_the_env_warns_once_and_runs_the_python_path(monkeypatch) -> None:
+    """If MuJoCo's C API cannot be used (here: pretended), the env says so once and steps on the Python path."""
+    from exo_gym.compiled import fast_path, mujoco_capi, self_test
+
+    monkeypatch.setattr(self_test, "compiled_path_problem", lambda: "pretended for the test")
+    monkeypatch.setattr(fast_path, "_NOTICE_GIVEN", set())
+    ref = gym.make("ExoArmResidual-v0", compiled=False, episode_duration=0.2).unwrapped
+    env = gym.make("ExoArmResidual-v0", episode_duration=0.2).unwrapped
+    with pytest.warns(RuntimeWarning, match="using the Python path .pretended for the test."):
+        env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env.reset(seed=0)  # once per process and reason
+    ref.reset(seed=0)
+    assert not env.compiled and env.compiled_reason == "pretended for the test"
+    a = _actions(7, 3, 0)[0]
+    np.testing.assert_array_equal(env.step(a)[0], ref.step(a)[0])
+    monkeypatch.setattr(mujoco_capi.mujoco, "__version__", "9.9.9")
+    assert "not one of the tested versions" in mujoco_capi.capi_problem.__wrapped__()
