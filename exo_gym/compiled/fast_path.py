@@ -65,6 +65,9 @@ class CompiledStepper:
     """The compiled path of one env: ``bind()`` after every reset, ``step(a)`` per env step (None: not possible
     for this step, e.g. past the end of the tabulated episode; the env then takes the Python path)."""
 
+    layout = L
+    """The loop's module (its CF_/RS_/CN_ indices), for the env."""
+
     def __init__(self, env: Any, kind: int, kernel: Any) -> None:
         self.env, self.kind, self.kernel = env, kind, kernel
         m, d = env.model, env.data

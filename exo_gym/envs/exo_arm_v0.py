@@ -500,9 +500,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             return obs, reward, True, False, info
         obs = self._finish_obs(obs)
         self._last_obs = obs
-        r = self._stepper.res
-        from exo_gym.compiled import substep_loop as L
-
+        r, L = self._stepper.res, self._stepper.layout
         self._step_min_eig = float(r[L.RS_MINEIG]) if self._stepper.kind == L.CTRL_VDC else None
         info = {
             "reward_pos": float(r[L.RS_RPOS]),
