@@ -5,8 +5,9 @@ stratified-bootstrap confidence interval (``exo_gym.experiments.statistics``) an
 
 Scores: for training seed s and held-out episode e, the position-RMSE improvement of the residual agent over the
 reference row, 100 (b_e − r_se) / b_e in %, b_e the reference's RMSE on the same episode. The reference is the
-better (lower mean position RMSE) of the VDC-NAL rows: paper gains (``vdc-nal``, ``vdc-nal-robust``) and tuned
-gains. The bootstrap resamples seeds within each episode (runs × tasks = seeds × episodes).
+better (lower mean position RMSE) of the VDC-NAL rows without an unstable episode: paper gains (``vdc-nal``,
+``vdc-nal-robust``) and tuned gains (every study in ``--tuned``). The bootstrap resamples seeds within each
+episode (runs × tasks = seeds × episodes).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-VDC_NAL_ROWS = ("vdc-nal", "vdc-nal-robust", "vdc-nal (tuned)", "vdc-nal-robust (tuned)")
-"""The rows the claim's reference is chosen from (the better of paper-gain and tuned VDC-NAL)."""
+VDC_NAL_TARGETS = ("vdc-nal", "vdc-nal-robust")
+"""The controllers of the rows the claim's reference is chosen from (the better of paper-gain and tuned VDC-NAL)."""
 
 CLASSICAL = ("vdc-nal", "vdc-nal-robust", "pd-gravity")
 TUNED = ("vdc-nal", "vdc-nal-robust", "pd-gravity")
@@ -39,18 +40,25 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
 
     rows = evaluate_controllers(list(CLASSICAL), episodes=args.episodes, seed=args.eval_seed, human=args.human,
                                 progress=False)  # fmt: skip
-    for target in TUNED:
-        f = Path(args.tuned) / f"{target}.json"
-        if not f.exists():
-            continue
+    for f in sorted(Path(args.tuned).glob("*.json")):
         report = json.loads(f.read_text())
+        target = report["target"]
+        if target not in TUNED:
+            continue
         kw = controller_kwargs(target, report["best_params"])
         r = evaluate_controllers([target], episodes=args.episodes, seed=args.eval_seed, human=args.human,
                                  progress=False, controller_kwargs=kw)[target]  # fmt: skip
         r["tuned_gains"] = kw
         r["tuning_report"] = str(f)
-        rows[f"{target} (tuned)"] = r
+        r["target"] = target
+        rows[f"{report['study']} (tuned)"] = r
     return rows
+
+
+def reference_candidates(rows: dict[str, dict[str, Any]]) -> list[str]:
+    """The VDC-NAL rows (paper or tuned gains, either law) with no unstable held-out episode: a row whose episode
+    ended early has an RMSE over a shorter, easier stretch, and a controller that diverges is not the better one."""
+    return [k for k, r in rows.items() if r.get("target", k) in VDC_NAL_TARGETS and r["unstable"] == 0]
 
 
 def per_episode(summary: dict[str, Any], key: str = "pos_rmse_mm") -> np.ndarray:
@@ -147,7 +155,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         (agents if kind == "residual" else scratch)[s] = r
         if kind == "residual":
             train_s[s] = float(json.loads((d / "config.json").read_text()).get("train_wall_s", float("nan")))
-    candidates = [k for k in VDC_NAL_ROWS if k in rows]
+    candidates = reference_candidates(rows)
     reference = min(candidates, key=lambda k: rows[k]["pos_rmse_mm_mean"])
     improvement = {k: {"pos": interval(improvement_scores(agents, rows[k], "pos_rmse_mm")),
                        "ori": interval(improvement_scores(agents, rows[k], "ori_rmse_deg"))} for k in rows}  # fmt: skip

@@ -63,7 +63,7 @@ class HandleForceAdapter(ControllerAdapter):
     def bind(self, env: Any) -> HandleForceAdapter:
         """Read the person's wrench, the handle kinematics and the random generator of ``env`` (an ExoArmEnv)."""
         base = env.unwrapped
-        m, d, site, n = base.model, base.data, base._site, self.layout.n
+        m, d, site, n = base.model, base.data, base.arm.site_id, self.layout.n
         jac = np.zeros((6, m.nv))
 
         def kinematics() -> tuple[np.ndarray, np.ndarray]:  # the env's kinematics are current at each substep

@@ -157,3 +157,13 @@ def test_two_workers_share_one_postgresql_study(postgres_url):
     assert tuning.DEFAULT_GAINS["pd-gravity"] in [t.params for t in trials]
     # the two workers' samplers were seeded differently: no two trials drew the same gains
     assert len({tuple(sorted(t.params.items())) for t in trials}) == 6
+
+
+def test_gamma_min_raises_the_lower_bound_of_gamma_only_for_vdc(capsys):
+    assert tuning.search_space("vdc-nal", 10.0)["gamma"] == (10.0, 100.0, True)
+    assert tuning.search_space("vdc-nal")["gamma"] == tuning.SEARCH_SPACES["vdc-nal"]["gamma"]
+    with pytest.raises(ValueError, match="gamma_min must be in"):
+        tuning.search_space("vdc-nal", 500.0)
+    with pytest.raises(SystemExit):
+        tuning.main(["--target", "pd-gravity", "--gamma-min", "10", "--trials", "0"])
+    assert "--gamma-min is for the VDC targets" in capsys.readouterr().err

@@ -96,9 +96,21 @@ class Target:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
-def suggest_gains(trial: Any, target: str) -> dict[str, float]:
-    """The trial's gains from ``SEARCH_SPACES[target]``."""
-    return {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in SEARCH_SPACES[target].items()}
+def search_space(target: str, gamma_min: float | None = None) -> dict[str, tuple[float, float, bool]]:
+    """``SEARCH_SPACES[target]``, with the lower bound of γ raised to ``gamma_min`` if given (a small γ makes the
+    NAL's exponential-map step κ = (dt/γ)·max|d| large: docs/design.md §3 asks for κ ≲ 0.1)."""
+    space = dict(SEARCH_SPACES[target])
+    if gamma_min is not None and "gamma" in space:
+        lo, hi, log = space["gamma"]
+        if not lo <= gamma_min < hi:
+            raise ValueError(f"gamma_min must be in [{lo}, {hi}), got {gamma_min}")
+        space["gamma"] = (float(gamma_min), hi, log)
+    return space
+
+
+def suggest_gains(trial: Any, target: str, gamma_min: float | None = None) -> dict[str, float]:
+    """The trial's gains from ``search_space(target, gamma_min)``."""
+    return {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in search_space(target, gamma_min).items()}
 
 
 def evaluate_gains(target: str, params: Mapping[str, float], episodes: int, seed: int, duration: float,
@@ -118,7 +130,7 @@ def classical_objective(target: str) -> Callable[[argparse.Namespace], Callable[
         import optuna
 
         def objective(trial: Any) -> float:
-            params = suggest_gains(trial, target)
+            params = suggest_gains(trial, target, getattr(args, "gamma_min", None))
             js = []
             for k in range(args.episodes):
                 s = evaluate_gains(target, params, 1, args.tuning_seed + k, args.duration, args.human)
@@ -204,6 +216,8 @@ def build_parser(targets: Mapping[str, Target] | None = None) -> argparse.Argume
     p.add_argument("--eval-seed", type=int, default=0, help="first held-out seed (the baseline's: 0)")
     p.add_argument("--out", default="results/tuning", help="directory of TARGET.json (the report)")
     p.add_argument("--no-report", action="store_true", help="skip the held-out evaluation and the report")
+    p.add_argument("--gamma-min", type=float, default=None,
+                   help="VDC targets: lower bound of γ (default: the search space's 1; e.g. 10, the paper's)")
     p.add_argument("--timesteps", type=int, default=20000, help="residual-sac: training steps per trial")
     p.add_argument("--eval-every", type=int, default=5000, help="residual-sac: steps between pruning evaluations")
     return p
@@ -215,6 +229,13 @@ def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if args.trials < 0:
         p.error(f"--trials must be >= 0, got {args.trials}")
+    if args.gamma_min is not None:
+        if args.target not in SEARCH_SPACES or "gamma" not in SEARCH_SPACES[args.target]:
+            p.error(f"--gamma-min is for the VDC targets, not {args.target}")
+        try:
+            search_space(args.target, args.gamma_min)
+        except ValueError as exc:
+            p.error(f"--gamma-min: {exc}")
     if not (math.isfinite(args.duration) and args.duration > 0):
         p.error(f"--duration must be > 0 s, got {args.duration}")
     tune, held = range(args.tuning_seed, args.tuning_seed + args.episodes), range(args.eval_seed,
@@ -256,7 +277,8 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
         "storage": args.storage if args.storage.startswith("sqlite") else "(remote storage)",
         "objective": f"mean over tuning episodes of pos_rmse_mm + {ORI_WEIGHT_MM_PER_DEG:.4f} * ori_rmse_deg "
                      f"+ {UNSTABLE_PENALTY:g} per unstable episode",
-        "search_space": {k: list(v) for k, v in SEARCH_SPACES.get(args.target, target.extra.get("space", {})).items()},
+        "search_space": {k: list(v) for k, v in (search_space(args.target, args.gamma_min) if args.target in
+                                                  SEARCH_SPACES else target.extra.get("space", {})).items()},
         "config": {k: v for k, v in vars(args).items() if k != "storage"},
         "n_trials": len(study.trials),
         "n_complete": len(done),
