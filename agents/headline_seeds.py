@@ -55,10 +55,17 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     return rows
 
 
+MAX_REFERENCE_SATURATION = 0.05
+"""A reference row may have a joint at its torque limit in at most this fraction of substeps."""
+
+
 def reference_candidates(rows: dict[str, dict[str, Any]]) -> list[str]:
-    """The VDC-NAL rows (paper or tuned gains, either law) with no unstable held-out episode: a row whose episode
-    ended early has an RMSE over a shorter, easier stretch, and a controller that diverges is not the better one."""
-    return [k for k, r in rows.items() if r.get("target", k) in VDC_NAL_TARGETS and r["unstable"] == 0]
+    """The VDC-NAL rows (paper or tuned gains, either law) that a person could wear: no unstable held-out episode
+    (a row whose episode ended early has an RMSE over a shorter, easier stretch) and the torques at a limit in at
+    most ``MAX_REFERENCE_SATURATION`` of the substeps (gains tuned for tracking alone drive them to their limits
+    nearly all the time; those rows stay in the table, with the agents' standing against them)."""
+    return [k for k, r in rows.items() if r.get("target", k) in VDC_NAL_TARGETS and r["unstable"] == 0
+            and not r.get("saturation", 0.0) > MAX_REFERENCE_SATURATION]  # fmt: skip
 
 
 def per_episode(summary: dict[str, Any], key: str = "pos_rmse_mm") -> np.ndarray:

@@ -162,7 +162,10 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         f"{_ci(data['claim']['pos'])}**; orientation RMSE {_ci(data['claim']['ori'])}. The residual agents' "
         f"position RMSE: IQM {pooled['iqm']:.2f} mm (95 % CI {pooled['ci95'][0]:.2f} … {pooled['ci95'][1]:.2f}). "
         "Positive: the agent has the lower error. Mean improvement per seed: "
-        + ", ".join(f"{x:+.1f} %" for x in data["claim"]["pos"]["per_seed_mean"]) + ".",
+        + ", ".join(f"{x:+.1f} %" for x in data["claim"]["pos"]["per_seed_mean"]) + ". Substeps with a joint at its "
+        f"torque limit: `{ref}` {100 * rows[ref]['saturation']:.1f} %, the residual agents "
+        f"{100 * sum(a['saturation'] for a in agents.values()) / len(agents):.1f} % (mean over seeds); rows with an "
+        "unstable held-out episode cannot be the reference (their RMSE covers a shorter run).",
         "",
         "| against | its position RMSE (mm) | position improvement, IQM (95 % CI) | orientation improvement |",
         "|---|---|---|---|",
@@ -182,10 +185,10 @@ def tuning_section(data: dict[str, Any], source: str, results_dir: Path) -> list
         "orientation RMSE in deg, the reward's weighting), the winner and the default gains then on the baseline's "
         "held-out episodes (seeds 0…). From `results/tuning/<target>.json`.",
         "",
-        "| target | trials (complete / pruned) | tuning episodes per trial | default gains: J | tuned: J | "
+        "| study (target) | trials (complete / pruned) | tuning episodes per trial | default gains: J | tuned: J | "
         "held-out default: position (mm), orientation (deg) | held-out tuned: position (mm), orientation (deg) | "
-        "tuned gains |",
-        "|---|---|---|---|---|---|---|---|",
+        "tuned: peak τ (N·m), substeps at a torque limit, unstable | tuned gains |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for path in sorted((results_dir / "tuning").glob("*.json")):
         d = json.loads(path.read_text())
@@ -193,10 +196,14 @@ def tuning_section(data: dict[str, Any], source: str, results_dir: Path) -> list
         gains = ", ".join(f"{k} = {v:.3g}" for k, v in d["best_params"].items())
         cell = lambda r: f"{_pm(r, 'pos_rmse_mm')}, {_pm(r, 'ori_rmse_deg')}"  # noqa: E731
         dv = "–" if d.get("default_value") is None else f"{d['default_value']:.2f}"
+        t = ho["tuned"]
+        frac = t.get("saturation")
+        sat = "–" if frac is None or frac != frac else f"{100 * frac:.1f} %"
         lines.append(
-            f"| {d['study']} | {d['n_trials']} ({d['n_complete']} / {d['n_pruned']}) | {d['config']['episodes']} | "
-            f"{dv} | {d['best_value']:.2f} | {cell(ho['default'])} ({ho['default']['episodes']} ep.) | "
-            f"{cell(ho['tuned'])} | {gains} |"
+            f"| {d['study']} ({d['target']}) | {d['n_trials']} ({d['n_complete']} / {d['n_pruned']}) | "
+            f"{d['config']['episodes']} | {dv} | {d['best_value']:.2f} | {cell(ho['default'])} "
+            f"({ho['default']['episodes']} ep.) | {cell(t)} | {t['peak_torque']:.1f}, {sat}, "
+            f"{t['unstable']}/{t['episodes']} | {gains} |"
         )
     return lines
 

@@ -97,5 +97,6 @@ def test_the_claims_reference_is_a_stable_vdc_nal_row():
 
     rows = {"vdc-nal": {"unstable": 0}, "pd-gravity": {"unstable": 0}, "vdc-nal (tuned)": {"unstable": 1,
             "target": "vdc-nal"}, "vdc-nal-gamma10 (tuned)": {"unstable": 0, "target": "vdc-nal"},
-            "pd-gravity (tuned)": {"unstable": 0, "target": "pd-gravity"}}  # fmt: skip
+            "pd-gravity (tuned)": {"unstable": 0, "target": "pd-gravity"},
+            "vdc-nal-robust (tuned)": {"unstable": 0, "target": "vdc-nal-robust", "saturation": 0.9}}  # fmt: skip
     assert reference_candidates(rows) == ["vdc-nal", "vdc-nal-gamma10 (tuned)"]

@@ -167,3 +167,12 @@ def test_gamma_min_raises_the_lower_bound_of_gamma_only_for_vdc(capsys):
     with pytest.raises(SystemExit):
         tuning.main(["--target", "pd-gravity", "--gamma-min", "10", "--trials", "0"])
     assert "--gamma-min is for the VDC targets" in capsys.readouterr().err
+
+
+def test_score_counts_saturated_episodes_as_failed_only_when_asked():
+    s = {"pos_rmse_mm_mean": 2.0, "ori_rmse_deg_mean": 1.0, "unstable": 0,
+         "per_episode": [{"saturation": 0.5}, {"saturation": 0.0}]}  # fmt: skip
+    base = 2.0 + tuning.ORI_WEIGHT_MM_PER_DEG
+    assert tuning.score(s) == pytest.approx(base)
+    assert tuning.score(s, 0.6) == pytest.approx(base)
+    assert tuning.score(s, 0.1) == pytest.approx(base + tuning.UNSTABLE_PENALTY)

@@ -77,10 +77,15 @@ def controller_kwargs(target: str, params: Mapping[str, float]) -> dict[str, flo
     return kw
 
 
-def score(summary: Mapping[str, Any]) -> float:
-    """J of one evaluation summary (``exo_gym.experiments.metrics.summarize``)."""
+def score(summary: Mapping[str, Any], max_saturation: float | None = None) -> float:
+    """J of one evaluation summary (``exo_gym.experiments.metrics.summarize``). With ``max_saturation`` (a fraction)
+    an episode with more of its substeps at a torque limit also counts as failed (``UNSTABLE_PENALTY``): without
+    it the search finds gains that hold the torques at their limits nearly all the time."""
     j = summary["pos_rmse_mm_mean"] + ORI_WEIGHT_MM_PER_DEG * summary["ori_rmse_deg_mean"]
-    return float(j + UNSTABLE_PENALTY * summary["unstable"])
+    failed = summary["unstable"]
+    if max_saturation is not None:
+        failed += sum(m["saturation"] > max_saturation for m in summary["per_episode"])
+    return float(j + UNSTABLE_PENALTY * failed)
 
 
 @dataclass
@@ -134,7 +139,7 @@ def classical_objective(target: str) -> Callable[[argparse.Namespace], Callable[
             js = []
             for k in range(args.episodes):
                 s = evaluate_gains(target, params, 1, args.tuning_seed + k, args.duration, args.human)
-                js.append(score(s))
+                js.append(score(s, getattr(args, "max_saturation", None)))
                 trial.report(sum(js) / len(js), k)
                 if trial.should_prune():
                     raise optuna.TrialPruned()
@@ -218,6 +223,8 @@ def build_parser(targets: Mapping[str, Target] | None = None) -> argparse.Argume
     p.add_argument("--no-report", action="store_true", help="skip the held-out evaluation and the report")
     p.add_argument("--gamma-min", type=float, default=None,
                    help="VDC targets: lower bound of γ (default: the search space's 1; e.g. 10, the paper's)")
+    p.add_argument("--max-saturation", type=float, default=None,
+                   help="an episode with more than this fraction of substeps at a torque limit counts as failed")
     p.add_argument("--timesteps", type=int, default=20000, help="residual-sac: training steps per trial")
     p.add_argument("--eval-every", type=int, default=5000, help="residual-sac: steps between pruning evaluations")
     return p
@@ -229,6 +236,8 @@ def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
             p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
     if args.trials < 0:
         p.error(f"--trials must be >= 0, got {args.trials}")
+    if args.max_saturation is not None and not 0.0 <= args.max_saturation < 1.0:
+        p.error(f"--max-saturation must be a fraction in [0, 1), got {args.max_saturation}")
     if args.gamma_min is not None:
         if args.target not in SEARCH_SPACES or "gamma" not in SEARCH_SPACES[args.target]:
             p.error(f"--gamma-min is for the VDC targets, not {args.target}")
@@ -276,7 +285,9 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
         "study": name,
         "storage": args.storage if args.storage.startswith("sqlite") else "(remote storage)",
         "objective": f"mean over tuning episodes of pos_rmse_mm + {ORI_WEIGHT_MM_PER_DEG:.4f} * ori_rmse_deg "
-                     f"+ {UNSTABLE_PENALTY:g} per unstable episode",
+                     f"+ {UNSTABLE_PENALTY:g} per unstable episode"
+                     + ("" if args.max_saturation is None else
+                        f" or episode with more than {args.max_saturation:g} of its substeps at a torque limit"),
         "search_space": {k: list(v) for k, v in (search_space(args.target, args.gamma_min) if args.target in
                                                   SEARCH_SPACES else target.extra.get("space", {})).items()},
         "config": {k: v for k, v in vars(args).items() if k != "storage"},
