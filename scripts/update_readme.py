@@ -157,15 +157,18 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         "",
         *controller_table({**rows, **{f"residual-{cfg['algo']} seed {s}": a for s, a in agents.items()}}),
         "",
-        f"**Residual agents vs the better VDC-NAL row (`{ref}`, {rows[ref]['pos_rmse_mm_mean']:.2f} mm), position RMSE "
+        f"**Residual agents vs the better wearable VDC-NAL row (`{ref}`, {rows[ref]['pos_rmse_mm_mean']:.2f} mm; "
+        f"candidates: {', '.join(f'`{c}`' for c in data['reference_candidates'])}), position RMSE "
         f"improvement per episode, interquartile mean over {len(agents)} seeds × {cfg['episodes']} episodes: "
         f"{_ci(data['claim']['pos'])}**; orientation RMSE {_ci(data['claim']['ori'])}. The residual agents' "
         f"position RMSE: IQM {pooled['iqm']:.2f} mm (95 % CI {pooled['ci95'][0]:.2f} … {pooled['ci95'][1]:.2f}). "
         "Positive: the agent has the lower error. Mean improvement per seed: "
         + ", ".join(f"{x:+.1f} %" for x in data["claim"]["pos"]["per_seed_mean"]) + ". Substeps with a joint at its "
         f"torque limit: `{ref}` {100 * rows[ref]['saturation']:.1f} %, the residual agents "
-        f"{100 * sum(a['saturation'] for a in agents.values()) / len(agents):.1f} % (mean over seeds); rows with an "
-        "unstable held-out episode cannot be the reference (their RMSE covers a shorter run).",
+        f"{100 * sum(a['saturation'] for a in agents.values()) / len(agents):.1f} % (mean over seeds). Wearable: no "
+        "unstable held-out episode (its RMSE would cover a shorter run) and a joint at its torque limit in at most 5 % "
+        "of the substeps; the other tuned rows, which hold the torques at their limits most of the time, are in the "
+        "table below with the agents' standing against them.",
         "",
         "| against | its position RMSE (mm) | position improvement, IQM (95 % CI) | orientation improvement |",
         "|---|---|---|---|",
