@@ -70,8 +70,7 @@ class HandleForceAdapter(ControllerAdapter):
             mujoco.mj_jacSite(m, d, jac[:3], jac[3:], site)
             return d.site_xmat[site].reshape(3, 3).copy(), jac[:, :n].copy()
 
-        # TODO(lead): a public ExoArmEnv property for the wrench applied in the last substep would replace this
-        self.wrench_source = lambda: base._human_wrench if base.human.mode == "intent" else np.zeros(6)
+        self.wrench_source = lambda: base.human_wrench if base.human.mode == "intent" else np.zeros(6)
         self.kinematics_source = kinematics
         self.rng_source = lambda: base.np_random
         return self

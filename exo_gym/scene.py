@@ -6,7 +6,7 @@ Drawn on top of the model's own geoms, every frame, from the env's public state:
   handle bar along the desired z axis and the desired frame's axes (x red, y green, z blue);
 - the **actual handle frame** as thin opaque axes at the handle site (the same colours), so the orientation
   error is the angle between the two triads;
-- the **person's force** at the handle (``env._human_wrench[:3]``, world frame, of the last substep) as a yellow
+- the **person's force** at the handle (``env.human_wrench[:3]``, world frame, of the last substep) as a yellow
   arrow from the handle point, ``FORCE_SCALE`` m per N (10 N → 0.1 m);
 - the **intended position** p_h of the person (``env.human.intended(env.time).pos``, "intent" mode only) as a
   small magenta sphere; the impedance part of the force pulls the handle toward it;
@@ -165,7 +165,7 @@ def wearer_body_markers() -> list[Marker]:
 def decoration_markers(env: Any, *, force_scale: float = FORCE_SCALE, body: bool = True) -> list[Marker]:
     """All decorations of ``env`` (an ``ExoArmEnv``, unwrapped) at its current time and state.
 
-    Reads only ``env.task.target(env.time)``, ``env.handle_pose()``, ``env._human_wrench`` and
+    Reads only ``env.task.target(env.time)``, ``env.handle_pose()``, ``env.human_wrench`` and
     ``env.human.intended(env.time)``; writes nothing.
     """
     t = float(env.time)
@@ -174,7 +174,7 @@ def decoration_markers(env: Any, *, force_scale: float = FORCE_SCALE, body: bool
     out = list(wearer_body_markers()) if body else []
     out += target_markers(target.pos, target.quat)
     out += frame_axes(pos, _quat_to_mat(quat), HANDLE_AXIS_LENGTH, 0.004, 1.0)
-    out += force_marker(pos, np.asarray(env._human_wrench)[:3], force_scale)
+    out += force_marker(pos, np.asarray(env.human_wrench)[:3], force_scale)
     if env.human.mode == "intent":
         out.append(_sphere(env.human.intended(t).pos, 0.012, INTENT_RGBA))
     return out
@@ -206,7 +206,7 @@ def status_text(env: Any) -> str:
     e_p = 1e3 * (target.pos - pos)
     e_o = orientation_error(target.quat, quat)
     ori_deg = float(np.degrees(2.0 * np.arcsin(min(1.0, float(np.linalg.norm(e_o))))))
-    f = float(np.linalg.norm(np.asarray(env._human_wrench)[:3]))
+    f = float(np.linalg.norm(np.asarray(env.human_wrench)[:3]))
     return (
         f"t {t:5.2f} s   |e_p| {float(np.linalg.norm(e_p)):5.1f} mm   e_o {ori_deg:4.1f} deg   |f| {f:4.1f} N"
     )

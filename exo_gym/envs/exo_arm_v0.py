@@ -333,6 +333,12 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         """Simulated time since reset (s), substep count × timestep."""
         return self._nsub * self.model.opt.timestep
 
+    @property
+    def human_wrench(self) -> np.ndarray:
+        """The person's wrench [f; n] applied at the handle in the last substep (world frame, about the handle point,
+        N and N·m; zero after a reset and when the person does not push); a copy, as ``info["human_wrench"]``."""
+        return np.array(self._human_wrench, dtype=float)
+
     def handle_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Current handle position and unit quaternion [w, x, y, z] (world)."""
         return self.data.site_xpos[self._site].copy(), quat_from_mat(self.data.site_xmat[self._site].reshape(3, 3))
