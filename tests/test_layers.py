@@ -61,6 +61,26 @@ def test_experiments_import_no_agents_and_no_heavy_library_at_module_level() -> 
                 assert _root(m) not in ("matplotlib", "rich"), f"{path.relative_to(ROOT)} imports {m} at module level"
 
 
+def test_scripts_are_thin_main_callers() -> None:
+    """Every script only imports a command and calls it: no function or class of its own, a few lines."""
+    for path in sorted((ROOT / "scripts").glob("*.py")):
+        tree = ast.parse(path.read_text())
+        defs = [n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef | ast.ClassDef)]
+        assert not defs, f"scripts/{path.name} defines {defs}; move them into a package module"
+        assert len(path.read_text().splitlines()) <= 30, f"scripts/{path.name} is not a thin caller"
+
+
+def test_readme_tables_are_the_saved_results() -> None:
+    """The README's generated sections are exactly what scripts/update_readme.py writes from results/ (so no
+    figure in them is typed by hand or stale)."""
+    from exo_gym.experiments.readme_tables import render
+
+    readme = (ROOT / "README.md").read_text()
+    rendered, done = render(readme, ROOT / "results")
+    assert {"baseline", "paper", "headline", "benchmark", "soak"} <= set(done)
+    assert rendered == readme, "README.md is out of date: run python scripts/update_readme.py"
+
+
 @pytest.mark.parametrize("env_id", ["ExoArm-v0", "ExoArmResidual-v0"])
 def test_importing_the_envs_loads_no_experiments_agents_or_plotting(env_id: str) -> None:
     code = (

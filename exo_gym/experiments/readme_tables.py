@@ -1,0 +1,382 @@
+"""Rewrite the results tables of README.md from the JSON the project's scripts saved (never by hand).
+
+    python scripts/update_readme.py [--results results] [--readme README.md]
+
+Each table sits between ``<!-- BEGIN:name -->`` and ``<!-- END:name -->``; a section whose JSON is missing
+is left as it is. Sources: results/baseline/results.json (scripts/evaluate_baseline.py),
+results/paper/results.json (scripts/reproduce_paper.py), results/headline/results.json
+(scripts/headline_residual.py), results/benchmark.json (scripts/benchmark.py --json), results/tuning/*.json
+(scripts/tune.py), results/generalisation/results.json (scripts/generalise.py),
+results/handle_force/results.json (scripts/handle_force.py), results/soak/*.json (scripts/soak.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+ROOT = Path.cwd()
+"""The repository root the defaults refer to: the working directory (run from the clone's top level)."""
+
+
+def _pm(r: dict[str, Any], key: str, spec: str = ".2f") -> str:
+    return f"{format(r[f'{key}_mean'], spec)} ± {format(r[f'{key}_std'], spec)}"
+
+
+def _num(x: Any, spec: str) -> str:
+    return "–" if x is None else format(x, spec)
+
+
+def _pct(x: Any) -> str:
+    return "–" if x is None or x != x else f"{100 * x:.1f} %"
+
+
+def soak_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The soak benchmark (scripts/soak.py): every results/soak/*.json, the paper's law beside the robust one."""
+    files = sorted((results_dir / "soak").glob("*.json"))
+    cells = [c for f in files for c in json.loads(f.read_text())["cells"]]
+    order = {"nal": 0, "nal-robust": 1}
+    intents = ("follow", "lead", "reach", "random")
+    actions = ("zero", "uniform", "bang")
+    cells.sort(key=lambda c: (intents.index(c["intent"]), actions.index(c["actions"]), order.get(c["law"], 9)))
+    rows = [
+        f"From `{', '.join(str(f.relative_to(results_dir.parent)) for f in files)}`; 10 s episodes of "
+        "ExoArmResidual-v0, seeds from 20 000 (the same per cell for both laws).",
+        "",
+        "| intent | residual | law | episodes | unstable | escaped exceptions | min λ(L̂) over all steps | "
+        "max mass-estimate ratio | substeps at a torque limit |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in cells:
+        rows.append(
+            f"| {c['intent']} | {c['actions']} | {c['law']} | {c['episodes']} | {c['unstable']} | "
+            f"{c['escaped_exceptions']} | {c['min_eig_L']:.2e} | {c['max_mass_ratio']:.3g} | {_pct(c['saturation'])} |"
+        )
+    total = {law: [c for c in cells if c["law"] == law] for law in order}
+    for law, cs in total.items():
+        resist = [c for c in cs if c["intent"] in ("reach", "random")]
+        if resist:
+            rows.append("")
+            rows.append(
+                f"**{law}**, reach and random intent: {sum(c['unstable'] for c in resist)} unstable of "
+                f"{sum(c['episodes'] for c in resist)} episodes, {sum(c['escaped_exceptions'] for c in resist)} "
+                f"escaped exceptions, largest mass-estimate ratio {max(c['max_mass_ratio'] for c in resist):.3g}."
+            )
+    return rows
+
+
+def controller_table(results: dict[str, dict[str, Any]]) -> list[str]:
+    rows = [
+        "| controller | position RMSE (mm) | orientation RMSE (deg) | x / y / z RMSE (mm) | peak τ (N·m) | "
+        "RMS τ (N·m) | RMS handle force (N) | min λ(L̂) | substeps at a torque limit | tuning parameters | unstable |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        xyz = " / ".join(f"{r[f'pos_rmse_{a}_mm']:.1f}" for a in "xyz")
+        rows.append(
+            f"| {name} | {_pm(r, 'pos_rmse_mm')} | {_pm(r, 'ori_rmse_deg')} | {xyz} | {r['peak_torque']:.1f} | "
+            f"{r['rms_torque']:.2f} | {r['rms_human_force']:.1f} | {_num(r.get('min_eig_L'), '.2e')} | "
+            f"{_pct(r.get('saturation'))} | {r.get('n_tuning_params', '–')} | {r['unstable']}/{r['episodes']} |"
+        )
+    return rows
+
+
+def baseline_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    cfg = data.get("config", {})
+    results = {k: v for k, v in data.items() if k != "config"}
+    head = (f"{cfg.get('episodes', '?')} held-out episodes (seeds {cfg.get('seed', 0)}…), human "
+            f"`{cfg.get('human', '?')}`, mean ± std over episodes; from `{source}`.")
+    return [head, "", *controller_table(results)]
+
+
+def paper_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    f3, exo = data["fig3"], data["exo"]
+    paper = exo["paper"]
+    joint_rmse = lambda r: ", ".join(f"{x:.2e}" for x in r["rmse_rad"])  # noqa: E731
+    lines = [
+        f"From `{source}`.",
+        "",
+        "**Fig. 3** (3-DoF RRR, every joint tracking sin t from rest, same control gains for both laws): RMSE per "
+        "joint over the last half of the run, and the adaptation's tuning parameters.",
+        "",
+        "| law | RMSE joints 1, 2, 3 (rad) | first-second RMSE (rad) | min λ(L̂) | gains | bounds |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, r in (("projection (Zhu)", f3["projection"]), ("NAL", f3["nal"]), *f3.get("stress", {}).items()):
+        first = ", ".join(f"{x:.2e}" for x in r["first_second_rmse_rad"])
+        lines.append(f"| {label} | {joint_rmse(r)} | {first} | {r['min_eig_L']:.2e} | {r['n_gains_law']} | "
+                     f"{r['n_bounds_law']} |")
+    lines += [
+        "",
+        f"**Exoskeleton** with the paper's gains (ξ = 25 I, K_B = 1.2, k_a = 0.1, γ = γ_a = 10), {exo['episodes']} "
+        f"episodes of {exo['duration_s']:g} s, default human (RMS handle force {exo['rms_human_force']:.1f} N):",
+        "",
+        "| | position RMSE (mm) | orientation RMSE (deg) |",
+        "|---|---|---|",
+        f"| paper, hardware (Sec. V) | {_pm(paper, 'pos_rmse_mm', '.1f')} | {_pm(paper, 'ori_rmse_deg')} |",
+        f"| this simulation, VDC-NAL | {_pm(exo, 'pos_rmse_mm', '.1f')} | {_pm(exo, 'ori_rmse_deg')} |",
+    ]
+    if "human_ablation" in exo:
+        lines += [
+            "",
+            "Which part of the simulated person costs the orientation accuracy (VDC-NAL, same episodes):",
+            "",
+            "| simulated person | position RMSE (mm) | orientation RMSE (deg) | RMS handle force (N) |",
+            "|---|---|---|---|",
+        ]
+        lines += [f"| {label} | {_pm(r, 'pos_rmse_mm')} | {_pm(r, 'ori_rmse_deg')} | {r['rms_human_force']:.1f} |"
+                  for label, r in exo["human_ablation"].items()]  # fmt: skip
+    return lines
+
+
+def _ci(c: dict[str, Any], unit: str = " %") -> str:
+    return f"{c['iqm']:+.1f}{unit} (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f}{unit})"
+
+
+def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The N-seed headline (agents/headline_seeds.py)."""
+    cfg, ref = data["config"], data["reference"]
+    seeds = cfg["seeds"]
+    rows = dict(data["rows"])
+    agents = data["agents"]
+    walls = [w for w in data["train_wall_s_per_seed"].values() if w == w]
+    pooled = data["residual_pos_rmse_mm"]
+    lines = [
+        f"{cfg['algo'].upper()} residual agents on ExoArmResidual-v0 (its default law, vdc-nal-robust, paper gains), "
+        f"{cfg['timesteps']} agent steps (100 Hz) each, training seeds {', '.join(map(str, seeds))}; "
+        f"{cfg['episodes']} held-out episodes (seeds {cfg['eval_seed']}…), human `{cfg['human']}`; training "
+        f"{sum(walls) / 60:.0f} min of process time in all (two at a time); from `{source}`.",
+    ]
+    if data.get("timesteps_default") and cfg["timesteps"] < data["timesteps_default"]:
+        lines[-1] += (f" The compute budget (a shared 2-core machine) forced {cfg['timesteps']} steps per agent, "
+                      f"below the headline's default of {data['timesteps_default']}.")
+    lines += [
+        "",
+        *controller_table({**rows, **{f"residual-{cfg['algo']} seed {s}": a for s, a in agents.items()}}),
+        "",
+        f"**Residual agents vs the better wearable VDC-NAL row (`{ref}`, {rows[ref]['pos_rmse_mm_mean']:.2f} mm; "
+        f"candidates: {', '.join(f'`{c}`' for c in data['reference_candidates'])}), position RMSE "
+        f"improvement per episode, interquartile mean over {len(agents)} seeds × {cfg['episodes']} episodes: "
+        f"{_ci(data['claim']['pos'])}**; orientation RMSE {_ci(data['claim']['ori'])}. The residual agents' "
+        f"position RMSE: IQM {pooled['iqm']:.2f} mm (95 % CI {pooled['ci95'][0]:.2f} … {pooled['ci95'][1]:.2f}). "
+        "Positive: the agent has the lower error. Mean improvement per seed: "
+        + ", ".join(f"{x:+.1f} %" for x in data["claim"]["pos"]["per_seed_mean"]) + ". Substeps with a joint at its "
+        f"torque limit: `{ref}` {100 * rows[ref]['saturation']:.1f} %, the residual agents "
+        f"{100 * sum(a['saturation'] for a in agents.values()) / len(agents):.1f} % (mean over seeds). Wearable: no "
+        "unstable held-out episode (its RMSE would cover a shorter run) and a joint at its torque limit in at most 5 % "
+        "of the substeps; the other tuned rows, which hold the torques at their limits most of the time, are in the "
+        "table below with the agents' standing against them.",
+        "",
+        "| against | its position RMSE (mm) | position improvement, IQM (95 % CI) | orientation improvement |",
+        "|---|---|---|---|",
+    ]
+    for k, v in data["improvement_vs"].items():
+        lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} |")
+    lines += ["", "Performance profile: `results/headline/performance_profile.png`; learning curves: "
+                  "`results/headline/learning_curves.png`. Stratified bootstrap over seeds within each episode, "
+                  "5000 replicates (`exo_gym/experiments/statistics.py`)."]
+    return lines
+
+
+def tuning_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The tuned classical baselines (results/tuning/*.json, scripts/tune.py)."""
+    lines = [
+        "Each target tuned on tuning episodes only (seeds from 50 000; J = position RMSE in mm + 1.745 × "
+        "orientation RMSE in deg, the reward's weighting), the winner and the default gains then on the baseline's "
+        "held-out episodes (seeds 0…). From `results/tuning/<target>.json`.",
+        "",
+        "| study (target) | trials (complete / pruned) | tuning episodes per trial | default gains: J | tuned: J | "
+        "held-out default: position (mm), orientation (deg) | held-out tuned: position (mm), orientation (deg) | "
+        "tuned: peak τ (N·m), substeps at a torque limit, unstable | tuned gains |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for path in sorted((results_dir / "tuning").glob("*.json")):
+        d = json.loads(path.read_text())
+        ho = d["held_out"]
+        gains = ", ".join(f"{k} = {v:.3g}" for k, v in d["best_params"].items())
+        cell = lambda r: f"{_pm(r, 'pos_rmse_mm')}, {_pm(r, 'ori_rmse_deg')}"  # noqa: E731
+        dv = "–" if d.get("default_value") is None else f"{d['default_value']:.2f}"
+        t = ho["tuned"]
+        frac = t.get("saturation")
+        sat = "–" if frac is None or frac != frac else f"{100 * frac:.1f} %"
+        lines.append(
+            f"| {d['study']} ({d['target']}) | {d['n_trials']} ({d['n_complete']} / {d['n_pruned']}) | "
+            f"{d['config']['episodes']} | {dv} | {d['best_value']:.2f} | {cell(ho['default'])} "
+            f"({ho['default']['episodes']} ep.) | {cell(t)} | {t['peak_torque']:.1f}, {sat}, "
+            f"{t['unstable']}/{t['episodes']} | {gains} |"
+        )
+    return lines
+
+
+def generalisation_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The agent on people it was not trained with (exo_gym/experiments/generalisation.py)."""
+    cfg = data["config"]
+    names = list(next(iter(data["results"].values())))
+    agents = data["agents"]
+    lines = [
+        f"{cfg['episodes']} held-out episodes (seeds {cfg['seed']}…) per condition, the same for every row; position "
+        f"RMSE (mm) / orientation RMSE (deg), mean over episodes; change of the agent against its own controller "
+        f"alone (vdc-nal-robust); from `{source}`.",
+        "",
+        "| person | " + " | ".join(names) + " | " + " | ".join(f"{a} vs vdc-nal-robust" for a in agents) + " |",
+        "|---|" + "---|" * (len(names) + len(agents)),
+    ]
+    for label, rows in data["results"].items():
+        cells = [f"{rows[n]['pos_rmse_mm_mean']:.2f} / {rows[n]['ori_rmse_deg_mean']:.2f}"
+                 + (f" ({rows[n]['unstable']} unstable)" if rows[n]["unstable"] else "") for n in names]  # fmt: skip
+        ch = []
+        for a in agents:
+            b, r = rows["vdc-nal-robust"], rows[a]
+            ch.append(f"{100 * (r['pos_rmse_mm_mean'] / b['pos_rmse_mm_mean'] - 1):+.1f} % / "
+                      f"{100 * (r['ori_rmse_deg_mean'] / b['ori_rmse_deg_mean'] - 1):+.1f} %")  # fmt: skip
+        lines.append(f"| {label} | " + " | ".join(cells) + " | " + " | ".join(ch) + " |")
+    return lines
+
+
+def handle_force_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """VDC with and without the measured handle wrench (exo_gym/experiments/handle_force.py)."""
+    cfg, paper = data["config"], data["paper_hardware"]
+    lines = [
+        f"`{cfg['controller']}` at the paper's gains, {cfg['episodes']} held-out episodes (seeds {cfg['seed']}…), "
+        f"human `{cfg['human']}`; from `{source}`.",
+        "",
+        "| VDC's required end-effector force | position RMSE (mm) | orientation RMSE (deg) | RMS handle force (N) | "
+        "peak τ (N·m) | unstable |",
+        "|---|---|---|---|---|---|",
+        f"| paper, hardware (Sec. V) | {paper['pos_rmse_mm_mean']} ± {paper['pos_rmse_mm_std']} | "
+        f"{paper['ori_rmse_deg_mean']} ± {paper['ori_rmse_deg_std']} | – | – | – |",
+    ]
+    for label, r in data["results"].items():
+        lines.append(f"| {label} | {_pm(r, 'pos_rmse_mm')} | {_pm(r, 'ori_rmse_deg')} | {r['rms_human_force']:.1f} | "
+                     f"{r['peak_torque']:.1f} | {r['unstable']}/{r['episodes']} |")  # fmt: skip
+    res = list(data["results"].values())
+    off, ideal, worst = res[0], res[1], res[-1]
+    o0, o1, p0 = off["ori_rmse_deg_mean"], ideal["ori_rmse_deg_mean"], paper["ori_rmse_deg_mean"]
+    ps = paper["ori_rmse_deg_std"]
+    where = ("within one standard deviation of" if abs(o1 - p0) <= ps else "below" if o1 < p0 else "above")
+    verdict = "confirms" if o1 < 0.6 * o0 else "does not confirm"
+    f0, f1 = off["rms_human_force"], ideal["rms_human_force"]
+    price = (f"The price: the arm yields less to the person, whose RMS force at the handle rises from {f0:.1f} N to "
+             f"{f1:.1f} N (the lagged impedance pulls harder against an arm that holds its course)." if f1 > f0 else
+             f"The person's RMS force at the handle goes from {f0:.1f} N to {f1:.1f} N.")  # fmt: skip
+    lines += ["", f"With the measured handle wrench the orientation RMSE goes from {o0:.2f}° to {o1:.2f}° (ideal "
+                  f"sensor) and {worst['ori_rmse_deg_mean']:.2f}° (noise and bias), {where} the paper's hardware "
+                  f"figure ({p0} ± {ps}°); position RMSE from {off['pos_rmse_mm_mean']:.2f} to "
+                  f"{ideal['pos_rmse_mm_mean']:.2f} mm. This {verdict} that the orientation gap is the person's force "
+                  f"at the handle, which VDC ignores at ᵀ⁷F_r = 0. {price}"]
+    return lines
+
+
+def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    if "claim" in data:
+        return headline_seeds_section(data, source, results_dir)
+    cfg = data["config"]
+    lines = [
+        f"{cfg['algo'].upper()}, {cfg['timesteps']} agent steps (100 Hz) for each agent, training seed {cfg['seed']}, "
+        f"{cfg['episodes']} held-out episodes (seeds {cfg.get('eval_seed', cfg['seed'])}…), human `{cfg['human']}`; "
+        "training wall time "
+        f"{data['train_wall_s'] / 60:.1f} min (both agents in parallel), total {data['total_wall_s'] / 60:.1f} min; "
+        f"from `{source}`.",
+        "",
+        *controller_table(data["results"]),
+        "",
+        f"Residual agent vs VDC-NAL alone, position RMSE: **{data['residual_pos_rmse_change_pct']:+.1f} %**. "
+        "Learning curves: `results/headline/learning_curves.png`.",
+    ]
+    ref, periodic = data.get("periodic_eval_reference_vdc_nal"), data.get("periodic_eval_pos_rmse_mm", {})
+    if ref and periodic:
+        last = "; ".join(
+            f"{k} {v['pos_rmse_mm'][-1]:.2f} mm after {v['timesteps'][-1]} steps" for k, v in periodic.items()
+        )
+        lines += ["", f"On the periodic evaluation's own fixed episodes VDC-NAL alone has {ref['pos_rmse_mm']:.2f} mm "
+                      f"position RMSE; {last}."]
+    others = []
+    for path in sorted(results_dir.glob("headline_seed*/results.json")):
+        d = json.loads(path.read_text())
+        res = d["results"][f"residual-{d['config']['algo']}"]
+        others.append(f"training seed {d['config']['seed']}: residual {_pm(res, 'pos_rmse_mm')} mm, "
+                      f"{d['residual_pos_rmse_change_pct']:+.1f} % (`{path.parent.name}/results.json`)")
+    if others:
+        lines += ["", "The same run with other training seeds (same held-out episodes): " + "; ".join(others) + "."]
+    return lines
+
+
+def benchmark_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The speed table (scripts/benchmark.py --json): controller, env step and reset beside Pusher-v5, training."""
+    rows = [
+        ("`mj_step` of the 7-DoF exo (µs)", "mj_step_us", ".2f"),
+        ("VDC-NAL controller step, numba (µs)", "controller_step_us", ".2f"),
+        ("controller step ÷ `mj_step`", "controller_over_mj_step", ".2f"),
+        ("robust NAL controller step, numba (µs)", "robust_step_us", ".2f"),
+        ("robust NAL step ÷ `mj_step`", "robust_over_mj_step", ".2f"),
+        ("VDC-NAL controller step, reference numpy (µs)", "reference_step_us", ".0f"),
+        ("ExoArmResidual-v0 step, 10 substeps (µs)", "residual_step_us", ".0f"),
+        ("ExoArm-v0 step, 10 substeps (µs)", "exo_step_us", ".0f"),
+        ("Pusher-v5 step (µs)", "pusher_step_us", ".0f"),
+        ("ExoArmResidual-v0 ÷ Pusher-v5 step time (aim ≤ 3)", "residual_over_pusher", ".2f"),
+        ("ExoArm-v0 ÷ Pusher-v5 step time (aim ≤ 2)", "exo_over_pusher", ".2f"),
+        ("ExoArmResidual-v0 reset (ms)", "reset_ms", ".2f"),
+        ("Pusher-v5 reset (ms)", "pusher_reset_ms", ".2f"),
+        ("PPO training on ExoArmResidual-v0 (steps/s)", "ppo_steps_per_s", ".0f"),
+        ("PPO training on Pusher-v5 (steps/s)", "ppo_pusher_steps_per_s", ".0f"),
+        ("SAC training on ExoArmResidual-v0 (steps/s)", "sac_steps_per_s", ".0f"),
+        ("SAC training on Pusher-v5 (steps/s)", "sac_pusher_steps_per_s", ".0f"),
+        ("ExoArmResidual-v0 SubprocVecEnv(2) ÷ DummyVecEnv(1) throughput", "residual_subproc2_speedup", ".2f"),
+        ("Pusher-v5 SubprocVecEnv(2) ÷ DummyVecEnv(1) throughput", "pusher_subproc2_speedup", ".2f"),
+    ]
+    if "residual_step_us" not in data and "residual_env_step_us" in data:  # a JSON of the earlier benchmark
+        data = {**data, "residual_step_us": data["residual_env_step_us"], "pusher_step_us": data["pusher_v5_step_us"]}
+    path = "the compiled substep loop (`exo_gym/compiled/`)" if data.get("compiled", False) else "the Python path"
+    load = data.get("load_average_1min")
+    lines = [f"Measured in one process on {path}, medians of interleaved repeats"
+             + (f", machine load average {load:.1f} at the end" if load is not None else "") + f"; from `{source}`.",
+             "", "| quantity | value |", "|---|---|"]  # fmt: skip
+    lines += [f"| {label} | {format(data[key], spec)} |" for label, key, spec in rows if key in data]
+    if "ppo_steps_per_s" in data:
+        lines += ["", f"PPO on ExoArmResidual-v0 runs at {100 * data['ppo_over_pusher']:.0f} % of its speed on "
+                  f"Pusher-v5, SAC at {100 * data['sac_over_pusher']:.0f} % (default hyperparameters, one env, one "
+                  "torch thread)."]
+    return lines
+
+
+SECTIONS = {
+    "baseline": ("baseline/results.json", baseline_section),
+    "paper": ("paper/results.json", paper_section),
+    "headline": ("headline/results.json", headline_section),
+    "benchmark": ("benchmark.json", benchmark_section),
+    "soak": ("soak/robust_resist.json", soak_section),
+    "tuning": ("tuning/vdc-nal.json", tuning_section),
+    "generalisation": ("generalisation/results.json", generalisation_section),
+    "handle_force": ("handle_force/results.json", handle_force_section),
+}
+
+
+def render(readme: str, results_dir: Path) -> tuple[str, list[str]]:
+    done = []
+    for name, (rel, fn) in SECTIONS.items():
+        path = results_dir / rel
+        if not path.exists():
+            continue
+        body = "\n".join(fn(json.loads(path.read_text()), f"{results_dir.name}/{rel}", results_dir))
+        pattern = re.compile(rf"(<!-- BEGIN:{name} -->\n)(?:.*?\n)?(<!-- END:{name} -->)", re.S)
+        if not pattern.search(readme):
+            raise ValueError(f"README has no <!-- BEGIN:{name} --> … <!-- END:{name} --> markers")
+        readme = pattern.sub(lambda m, b=body: m.group(1) + b + "\n" + m.group(2), readme)
+        done.append(name)
+    return readme, done
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--results", default=str(ROOT / "results"))
+    p.add_argument("--readme", default=str(ROOT / "README.md"))
+    args = p.parse_args(argv)
+    path = Path(args.readme)
+    text, done = render(path.read_text(), Path(args.results))
+    path.write_text(text)
+    print(f"updated sections: {', '.join(done) or 'none'}")
+    return 0
+
