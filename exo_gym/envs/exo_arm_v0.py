@@ -508,22 +508,9 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         self._last_obs = obs
         r, L = self._stepper.res, self._stepper.layout
         self._step_min_eig = float(r[L.RS_MINEIG]) if self._stepper.kind == L.CTRL_VDC else None
-        info = {
-            "reward_pos": float(r[L.RS_RPOS]),
-            "reward_ori": float(r[L.RS_RORI]),
-            "reward_ctrl": float(r[L.RS_RCTRL]),
-            "pos_error": float(r[L.RS_POSERR]),
-            "ori_error": float(r[L.RS_ORIERR]),
-            "is_success": bool(r[L.RS_SUCCESS] != 0.0),
-            "human_wrench": self._human_wrench.copy(),
-            "torque": self._torque.copy(),
-            "low_level_torque": self._ll_torque.copy(),
-            "action_torque": a * self._action_scale,
-            "time": self.time,
-            "saturated": self._saturated.copy(),
-            "saturated_substeps": self._saturated_substeps,
-            "unstable": False,
-        }
+        info = self._step_info(float(r[L.RS_RPOS]), float(r[L.RS_RORI]), float(r[L.RS_RCTRL]),
+                               float(r[L.RS_POSERR]), float(r[L.RS_ORIERR]), bool(r[L.RS_SUCCESS] != 0.0), a)
+        info["unstable"] = False
         truncated = self._nsub >= self._n_episode_substeps
         if self.render_mode == "human":
             self.render()
@@ -578,13 +565,20 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         reward_pos = -self._pos_error_weight * pos_err
         reward_ori = -self._ori_error_weight * eo
         reward_ctrl = -self._ctrl_cost_weight * float(np.dot(a, a))
-        info = {
+        success = bool(pos_err < self._success_pos_threshold and ori_err < self._success_ori_threshold)
+        info = self._step_info(reward_pos, reward_ori, reward_ctrl, pos_err, ori_err, success, a)
+        return reward_pos + reward_ori + reward_ctrl, info
+
+    def _step_info(self, reward_pos: float, reward_ori: float, reward_ctrl: float, pos_err: float, ori_err: float,
+                   success: bool, a: np.ndarray) -> dict[str, Any]:
+        """The ``info`` of a step (both paths): the reward terms and errors given, the rest from the last substep."""
+        return {
             "reward_pos": reward_pos,
             "reward_ori": reward_ori,
             "reward_ctrl": reward_ctrl,
             "pos_error": pos_err,
             "ori_error": ori_err,
-            "is_success": bool(pos_err < self._success_pos_threshold and ori_err < self._success_ori_threshold),
+            "is_success": success,
             "human_wrench": self._human_wrench.copy(),
             "torque": self._torque.copy(),
             "low_level_torque": self._ll_torque.copy(),
@@ -592,8 +586,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             "time": self.time,
             "saturated": self._saturated.copy(),
             "saturated_substeps": self._saturated_substeps,
-        }
-        return reward_pos + reward_ori + reward_ctrl, info
+        }  # fmt: skip
 
     def reset_model(self) -> np.ndarray:
         rng = self.np_random
