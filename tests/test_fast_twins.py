@@ -20,7 +20,7 @@ from controllers.adaptation import (
 from controllers.chain import forward_kinematics
 from controllers.clik import CLIK
 from controllers.fast import FastVDCController
-from controllers.fast.kinematics import _chol6_solve, _clik, _cross_into, _joint_transforms, _matmul3
+from controllers.fast.kinematics import _chol6_solve, _clik, _cross_into, _joint_transforms, _matmul3, quat_from_mat9
 from controllers.fast.laws import (
     _box_projection,
     _expm_half,
@@ -102,6 +102,19 @@ def test_matmul3_and_cross_into() -> None:
     a, b, c = rng.normal(size=3), rng.normal(size=3), np.zeros(3)
     _cross_into(*a, *b, c, 0)
     np.testing.assert_allclose(c, np.cross(a, b), rtol=1e-14, atol=1e-15)
+
+
+def test_quat_from_mat9() -> None:
+    """Every branch of Shepperd's method (trace > 0 and each largest diagonal entry) against rotations.quat_from_mat."""
+    from controllers.rotations import quat_from_mat
+
+    rng = np.random.default_rng(12)
+    mats = [scipy.linalg.expm(np.cross(np.eye(3), a)) for a in rng.normal(scale=2.0, size=(40, 3))]
+    mats += [np.diag(d) for d in ([1.0, -1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0])]
+    q = np.zeros(4)
+    for R in mats:
+        quat_from_mat9(np.ascontiguousarray(R).reshape(9), q)
+        np.testing.assert_allclose(q, quat_from_mat(R), rtol=0, atol=1e-15)
 
 
 def test_chol6_solve() -> None:

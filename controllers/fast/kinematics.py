@@ -45,6 +45,7 @@ from controllers.fast.layout import (
     X_E,
     X_LC,
     X_P,
+    X_Q,
     X_R,
     X_T1,
     X_T2,
@@ -124,6 +125,28 @@ def _chol6_solve(X, rhs_o, out_o):
 
 
 @njit(cache=True)
+def quat_from_mat9(R, q):
+    """Twin of ``controllers.rotations.quat_from_mat`` on a row-major 3×3 ``R`` (9,), written into ``q`` (4,)."""
+    tr = R[0] + R[4] + R[8]
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q0, q1, q2, q3 = 0.25 * s, (R[7] - R[5]) / s, (R[2] - R[6]) / s, (R[3] - R[1]) / s
+    elif R[0] > R[4] and R[0] > R[8]:
+        s = 2.0 * math.sqrt(1.0 + R[0] - R[4] - R[8])
+        q0, q1, q2, q3 = (R[7] - R[5]) / s, 0.25 * s, (R[1] + R[3]) / s, (R[2] + R[6]) / s
+    elif R[4] > R[8]:
+        s = 2.0 * math.sqrt(1.0 + R[4] - R[0] - R[8])
+        q0, q1, q2, q3 = (R[2] - R[6]) / s, (R[1] + R[3]) / s, 0.25 * s, (R[5] + R[7]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[8] - R[0] - R[4])
+        q0, q1, q2, q3 = (R[3] - R[1]) / s, (R[2] + R[6]) / s, (R[5] + R[7]) / s, 0.25 * s
+    if q0 < 0.0:
+        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+    nrm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    q[0], q[1], q[2], q[3] = q0 / nrm, q1 / nrm, q2 / nrm, q3 / nrm
+
+
+@njit(cache=True)
 def _clik(q, qd, pos, quat, twist, accel, C, G, Wk, X, out):
     """Forward kinematics, J, J̇, pose error, and q̇_r, q̈_r (eq. 36 with the analytic derivative)."""
     n = q.shape[0]
@@ -199,24 +222,8 @@ def _clik(q, qd, pos, quat, twist, accel, C, G, Wk, X, out):
         wi[W_JD + 2] = (ad0 * r1 - ad1 * r0) + (ax * rd1 - ay * rd0)
         wi[W_JD + 3], wi[W_JD + 4], wi[W_JD + 5] = ad0, ad1, ad2
     # --- orientation: quat_from_mat (Shepperd, w ≥ 0, normalised) ---
-    R = X[X_R:X_R + 9]
-    tr = R[0] + R[4] + R[8]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        qw, qx, qy, qz = 0.25 * s, (R[7] - R[5]) / s, (R[2] - R[6]) / s, (R[3] - R[1]) / s
-    elif R[0] > R[4] and R[0] > R[8]:
-        s = 2.0 * math.sqrt(1.0 + R[0] - R[4] - R[8])
-        qw, qx, qy, qz = (R[7] - R[5]) / s, 0.25 * s, (R[1] + R[3]) / s, (R[2] + R[6]) / s
-    elif R[4] > R[8]:
-        s = 2.0 * math.sqrt(1.0 + R[4] - R[0] - R[8])
-        qw, qx, qy, qz = (R[2] - R[6]) / s, (R[1] + R[3]) / s, 0.25 * s, (R[5] + R[7]) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[8] - R[0] - R[4])
-        qw, qx, qy, qz = (R[3] - R[1]) / s, (R[2] + R[6]) / s, (R[5] + R[7]) / s, 0.25 * s
-    if qw < 0.0:
-        qw, qx, qy, qz = -qw, -qx, -qy, -qz
-    nq = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / nq, qx / nq, qy / nq, qz / nq
+    quat_from_mat9(X[X_R:X_R + 9], X[X_Q:X_Q + 4])
+    qw, qx, qy, qz = X[X_Q], X[X_Q + 1], X[X_Q + 2], X[X_Q + 3]
     dw, dx, dy, dz = quat[0], quat[1], quat[2], quat[3]
     if dw * qw + dx * qx + dy * qy + dz * qz < 0.0:
         dw, dx, dy, dz = -dw, -dx, -dy, -dz

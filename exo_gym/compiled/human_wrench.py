@@ -16,28 +16,6 @@ from numba import njit
 
 
 @njit(cache=True)
-def quat_from_mat9(R, q):
-    """Twin of ``controllers.rotations.quat_from_mat`` on a row-major 3×3 ``R`` (9,), written into ``q`` (4,)."""
-    tr = R[0] + R[4] + R[8]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(tr + 1.0)
-        q0, q1, q2, q3 = 0.25 * s, (R[7] - R[5]) / s, (R[2] - R[6]) / s, (R[3] - R[1]) / s
-    elif R[0] > R[4] and R[0] > R[8]:
-        s = 2.0 * math.sqrt(1.0 + R[0] - R[4] - R[8])
-        q0, q1, q2, q3 = (R[7] - R[5]) / s, 0.25 * s, (R[1] + R[3]) / s, (R[2] + R[6]) / s
-    elif R[4] > R[8]:
-        s = 2.0 * math.sqrt(1.0 + R[4] - R[0] - R[8])
-        q0, q1, q2, q3 = (R[2] - R[6]) / s, (R[1] + R[3]) / s, 0.25 * s, (R[5] + R[7]) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[8] - R[0] - R[4])
-        q0, q1, q2, q3 = (R[3] - R[1]) / s, (R[2] + R[6]) / s, (R[5] + R[7]) / s, 0.25 * s
-    if q0 < 0.0:
-        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
-    nrm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-    q[0], q[1], q[2], q[3] = q0 / nrm, q1 / nrm, q2 / nrm, q3 / nrm
-
-
-@njit(cache=True)
 def orientation_error_into(qd, q, e, off):
     """Twin of ``controllers.rotations.orientation_error`` (eq. 38, with the Q_d flip), written into e[off:off+3]."""
     d0, d1, d2, d3 = qd[0], qd[1], qd[2], qd[3]

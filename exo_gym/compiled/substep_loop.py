@@ -24,11 +24,12 @@ import math
 import numpy as np
 from numba import carray, njit
 
+from controllers.fast.kinematics import quat_from_mat9
 from controllers.fast.laws import min_eig_pseudo_inertias
 from controllers.fast.layout import CW, GW, S_IM, S_PHI, ST_BAD_ESTIMATE, SW, W_OFF, WW, XW
 from controllers.fast.vdc import joint_step, task_step
 from exo_gym.compiled.disturbance import disturbance_at
-from exo_gym.compiled.human_wrench import human_wrench, orientation_error_into, quat_from_mat9
+from exo_gym.compiled.human_wrench import human_wrench, orientation_error_into
 from exo_gym.compiled.mujoco_capi import call_apply_ft, call_object_velocity, call_step, f64_ptr, i32_ptr
 
 # P: int64 addresses and shapes (see env_step)
