@@ -35,6 +35,17 @@ def mass_matrix(chain: Chain, phis: np.ndarray, motor_inertia: np.ndarray, q: np
     return np.column_stack([inverse_dynamics(flat, q, zero, np.eye(n)[j], phis, motor_inertia) for j in range(n)])
 
 
+def joint_gain(value: float | np.ndarray, n: int, name: str) -> np.ndarray:
+    """A gain given once for every joint or once per joint, as n positive finite numbers (else a ValueError)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or (arr.ndim == 1 and arr.shape != (n,)):
+        raise ValueError(f"{name} must be a number or {n} numbers (one per joint), got shape {arr.shape}")
+    arr = np.broadcast_to(arr, (n,)).copy()
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+        raise ValueError(f"{name} must be > 0 (a number or {n} numbers), got {value}")
+    return arr
+
+
 class _ReferenceTracker:
     """Shared part: nominal parameters, the CLIK-integrated joint reference, bookkeeping."""
 
@@ -127,17 +138,16 @@ class PDGravityController(_ReferenceTracker):
         motor_inertia_nominal: np.ndarray,
         *,
         kp: float | np.ndarray = 300.0,
-        zeta: float = 0.7,
+        zeta: float | np.ndarray = 0.7,
         dt: float = 1e-3,
         clik: CLIK | None = None,
         backend: str = "reference",
     ) -> None:
         super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik, backend)
-        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (chain.n,)).copy()
-        if not np.all(np.isfinite(self.kp)) or np.any(self.kp <= 0.0) or not (np.isfinite(zeta) and zeta > 0.0):
-            raise ValueError(f"kp must be > 0 and zeta > 0, got kp={kp}, zeta={zeta}")
+        self.kp = joint_gain(kp, chain.n, "kp")
+        z = joint_gain(zeta, chain.n, "zeta")
         Md = np.diag(mass_matrix(chain, self.phis, self.motor_inertia, self.clik.q_preferred))
-        self.kd = 2.0 * zeta * np.sqrt(self.kp * Md)
+        self.kd = 2.0 * z * np.sqrt(self.kp * Md)
         self.n_gains = 6 + 2 * chain.n
         self.n_bounds = 0
 
@@ -162,17 +172,17 @@ class ComputedTorqueController(_ReferenceTracker):
         phi_nominal: np.ndarray,
         motor_inertia_nominal: np.ndarray,
         *,
-        omega: float = 20.0,
-        zeta: float = 1.0,
+        omega: float | np.ndarray = 20.0,
+        zeta: float | np.ndarray = 1.0,
         dt: float = 1e-3,
         clik: CLIK | None = None,
         backend: str = "reference",
     ) -> None:
         super().__init__(chain, phi_nominal, motor_inertia_nominal, dt, clik, backend)
-        if not (np.isfinite(omega) and np.isfinite(zeta) and omega > 0.0 and zeta > 0.0):
-            raise ValueError(f"omega and zeta must be > 0, got omega={omega}, zeta={zeta}")
-        self.kp = np.full(chain.n, omega**2)
-        self.kd = np.full(chain.n, 2.0 * zeta * omega)
+        w = joint_gain(omega, chain.n, "omega")
+        z = joint_gain(zeta, chain.n, "zeta")
+        self.kp = w**2
+        self.kd = 2.0 * z * w
         self.n_gains = 6 + 2 * chain.n
         self.n_bounds = 0
 

@@ -49,7 +49,9 @@ class SubstepRecord:
     unstable, "" while it runs) and ``diverged``. A strapped wearer (``n_couplings`` > 0) adds ``interaction``, the
     last substep's wrench of every coupling on the exo (n_couplings, 6), and ``interaction_sq``, the sum of its
     squares over the ``interaction_substeps`` substeps of the step, ``interaction_peak`` the largest force
-    magnitude of every coupling over them."""
+    magnitude of every coupling over them. ``energy`` (J): the exo's mechanical energy over the step's substeps,
+    Σ |τᵀq̇| dt with the substep's total (clipped) torque and the joint speeds at its start (what the actuators put
+    in or take out; the metrics' ``energy_j``)."""
 
     n: int
     nsub: int = 0
@@ -65,6 +67,7 @@ class SubstepRecord:
     interaction_sq: np.ndarray = field(init=False)
     interaction_peak: np.ndarray = field(init=False)
     interaction_substeps: int = 0
+    energy: float = 0.0
 
     def __post_init__(self) -> None:
         self.low_level_torque = np.zeros(self.n)
@@ -81,6 +84,7 @@ class SubstepRecord:
         self.interaction_sq = np.zeros((self.n_couplings, 6))
         self.interaction_peak = np.zeros(self.n_couplings)
         self.interaction_substeps = 0
+        self.energy = 0.0
 
 
 def state_failure(data: mujoco.MjData, max_joint_velocity: float) -> str:

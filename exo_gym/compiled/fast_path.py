@@ -331,6 +331,7 @@ class CompiledStepper:
         record.low_level_torque = f["low_level_torque"].copy()
         record.torque = f["torque"].copy()
         record.human_wrench = f["human_wrench"].copy()
+        record.energy = float(f["results"][L.RS_ENERGY])
         if self.n_couplings:
             record.interaction = self.inter.copy()
             record.interaction_sq = self.inter_sq.copy()

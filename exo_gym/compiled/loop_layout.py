@@ -212,8 +212,15 @@ CN_WA0 = COUNTERS.offset("warn_after")
 CN_INTSUB = COUNTERS.offset("interaction_substeps")
 CNW = COUNTERS.width
 
-RESULTS = Layout("res", (("min_eig", 1),))  # λ_min(L̂) of the VDC kernel's estimates after the step
+RESULTS = Layout(
+    "res",
+    (
+        ("min_eig", 1),  # λ_min(L̂) of the VDC kernel's estimates after the step
+        ("energy", 1),  # J: Σ over the step's substeps of |τᵀq̇| dt (the exo's mechanical energy, SubstepRecord)
+    ),
+)
 RS_MINEIG = RESULTS.offset("min_eig")
+RS_ENERGY = RESULTS.offset("energy")
 RSW = RESULTS.width
 
 # the person: v0's payload and handle wrench, or v1's strapped arm

@@ -136,6 +136,7 @@ from exo_gym.compiled.loop_layout import (
     R_MAXV,
     R_SPASTIC,
     R_TMAX,
+    RS_ENERGY,
     RS_MINEIG,
     STOP_BAD_ACTION,
     STOP_CONTROLLER,
@@ -547,6 +548,7 @@ def env_step(
     total = np.empty(n)
     nsub = cnt[CN_NSUB]
     satsub = 0
+    res[RS_ENERGY] = 0.0
     stop = STOP_OK
     cnt[CN_STBITS] = 0
     for _ in range(iset[I_SKIP]):
@@ -599,8 +601,11 @@ def env_step(
                 break
         if clip_torque(llv, at_, limits, total, sat):
             satsub += 1
+        power = 0.0
         for j in range(n):
             ctrl[j] = total[j]
+            power += total[j] * qvel[j]
+        res[RS_ENERGY] += abs(power) * dt
         for j in range(qfrc.shape[0]):
             qfrc[j] = 0.0
         if strapped:

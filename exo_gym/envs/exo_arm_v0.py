@@ -39,6 +39,9 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
 
 
 WEARERS = ("payload", "strapped")
+
+CAP_FRACTION = 0.999
+"""A person's torque or force counts as at their cap from this fraction of it on (``info["human_at_cap"]``)."""
 """v0: the wearer's arm as payload on the exo links + a force at the handle; v1: strapped in (exo_gym.strapped)."""
 
 
@@ -522,6 +525,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         rec.saturated_substeps += bool(rec.saturated.any())
         n = self.config.n
         d.ctrl[:n] = total
+        rec.energy += abs(float(total @ d.qvel[:n])) * self.config.dt
         d.qfrc_applied[:] = 0.0
         if self._strapped is not None:
             wrench = self._apply_strapped(rec)
@@ -705,6 +709,8 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
                 "time": self.time,
                 "saturated": rec.saturated.copy(),
                 "saturated_substeps": rec.saturated_substeps,
+                "energy": rec.energy,
+                "human_at_cap": self._human_at_cap(),
             }
         )
         if self._strapped is not None:
@@ -715,6 +721,21 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             info["interaction_peak"] = {c: float(rec.interaction_peak[i]) for i, c in enumerate(names)}
             info["human_torque"] = self.data.qfrc_actuator[self._strapped.index.human_dof].copy()
         return reward, info
+
+    def _human_at_cap(self) -> bool:
+        """Whether the person acts at their cap in the step's last substep: a strapped wearer's joint torque at their
+        strength (``MotorParams.strength``, the actuators' range), the payload wearer's handle force or moment at
+        ``HumanConfig.max_force`` / ``max_torque`` (the metrics' ``human_at_cap``, a fraction of steps)."""
+        if self._strapped is not None:
+            tau = self.data.qfrc_actuator[self._strapped.index.human_dof]
+            return bool(np.any(np.abs(tau) >= CAP_FRACTION * self.human.motor.strength))
+        if getattr(self.human, "mode", None) != "intent":
+            return False
+        w, cfg = self.record.human_wrench, self.human.config
+        return bool(
+            np.linalg.norm(w[:3]) >= CAP_FRACTION * cfg.max_force
+            or np.linalg.norm(w[3:]) >= CAP_FRACTION * cfg.max_torque
+        )
 
     def reset_model(self) -> np.ndarray:
         rng = self.np_random

@@ -1,6 +1,8 @@
 """Per-episode records and the metrics computed from them (position/orientation RMSE, torques, handle force,
-λ_min(L̂), saturation; with the strapped wearer every coupling's RMS force and moment over the substeps, its peak
-force, and the person's RMS joint torque), and their summary over episodes."""
+λ_min(L̂), saturation; the wearer's: the RMS and peak interaction force (v1: every coupling's RMS force and moment
+over the substeps and its peak, all couplings together; v0: the handle), the person's RMS joint torque (v1) and the
+fraction of time at their cap; the exo's mechanical energy and the handle's jerk), and their summary over
+episodes."""
 
 from __future__ import annotations
 
@@ -40,6 +42,8 @@ class EpisodeLog:
     interaction_ms: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))  # (T, nc, 6) mean squares
     interaction_peak: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (T, nc) N, per step
     human_torque: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))  # (T, 7) the person's joint torques
+    energy: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (T,) J, Σ|τᵀq̇|dt over each step's substeps
+    human_at_cap: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (T,) 1: the person at their cap
 
     def metrics(self) -> dict[str, float]:
         """Scalar metrics of this episode."""
@@ -66,6 +70,7 @@ class EpisodeLog:
             out["saturation"] = float(np.sum(self.saturated_substeps)) / (len(self.t) * self.frame_skip)
         for k, a in enumerate(AXES):
             out[f"pos_rmse_{a}_mm"] = 1e3 * rms(self.pos_error_xyz[:, k])
+        out.update(self.wearer_metrics())
         if self.couplings and len(self.t):
             for c, name in enumerate(self.couplings):  # over every substep: the step's mean squares averaged
                 ms = self.interaction_ms[:, c]
@@ -73,7 +78,35 @@ class EpisodeLog:
                 out[f"rms_moment_{name}"] = float(np.sqrt(np.mean(np.sum(ms[:, 3:], axis=1))))
                 out[f"peak_force_{name}"] = float(np.max(self.interaction_peak[:, c]))
             out["rms_human_torque"] = float(np.sqrt(np.mean(np.sum(self.human_torque**2, axis=1))))
+            out["rms_interaction_force"] = float(np.sqrt(np.mean(np.sum(self.interaction_ms[:, :, :3], axis=(1, 2)))))
+            out["peak_interaction_force"] = float(np.max(self.interaction_peak))
+        else:  # the payload wearer: their one coupling is the handle
+            out["rms_interaction_force"] = out["rms_human_force"]
+            out["peak_interaction_force"] = out["peak_human_force"]
         return out
+
+    def wearer_metrics(self) -> dict[str, float]:
+        """What the exo costs and how smooth it moves: its mechanical energy ``energy_j`` = ∫|τᵀq̇| dt (J, over every
+        substep) and mean power ``mech_power_w``, the handle's RMS jerk ``rms_jerk`` (m/s³, third differences of
+        the handle position at the agent steps), and ``human_at_cap``, the fraction of steps in which the person
+        acts at their cap (strength or force bound; NaN where the env does not report it)."""
+        T = len(self.t)
+        out = {"energy_j": float("nan"), "mech_power_w": float("nan"), "rms_jerk": float("nan")}
+        out["human_at_cap"] = float(np.mean(self.human_at_cap)) if self.human_at_cap.size else float("nan")
+        if self.energy.size and T:
+            out["energy_j"] = float(np.sum(self.energy))
+            duration = float(self.t[-1]) - (float(self.t[0]) - step_period(self.t))
+            out["mech_power_w"] = out["energy_j"] / duration if duration > 0 else float("nan")
+        if T >= 4:
+            h = step_period(self.t)
+            jerk = np.diff(self.actual_pos, n=3, axis=0) / h**3
+            out["rms_jerk"] = float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
+        return out
+
+
+def step_period(t: np.ndarray) -> float:
+    """The agent step (s) of an episode's step times (their median spacing; the first step's time if only one)."""
+    return float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
 
 
 def rms(x: np.ndarray) -> float:
@@ -99,6 +132,11 @@ def summarize(logs: Sequence[EpisodeLog], controller: Any = None) -> dict[str, A
     out["min_eig_L"] = float(np.min(eig)) if np.any(np.isfinite(eig)) else None
     out["step_time_ms"] = float(np.mean([m["step_time_ms"] for m in per]))
     out["saturation"] = float(np.mean([m["saturation"] for m in per]))
+    out["rms_interaction_force"] = float(np.sqrt(np.mean([m["rms_interaction_force"] ** 2 for m in per])))
+    out["peak_interaction_force"] = float(np.max([m["peak_interaction_force"] for m in per]))
+    for key in ("energy_j", "mech_power_w", "rms_jerk", "human_at_cap"):
+        v = np.array([m[key] for m in per], dtype=float)
+        out[key] = float(np.mean(v)) if np.all(np.isfinite(v)) else None
     out["unstable"] = int(sum(m["unstable"] for m in per))
     out["failures"] = [lg.failure for lg in logs if lg.failure]
     out["episodes"] = len(per)

@@ -30,7 +30,7 @@ def run_episode(
     obs, reset_info = env.reset(seed=int(seed))
     base = getattr(env, "unwrapped", env)
     L: ObservationLayout = getattr(base, "obs_layout", OBS_LAYOUT)
-    keys = ("t", "dt", "pe", "oe", "exyz", "eo", "pd", "p", "tau", "w", "eig", "sat", "ims", "ipk", "htau")
+    keys = ("t", "dt", "pe", "oe", "exyz", "eo", "pd", "p", "tau", "w", "eig", "sat", "ims", "ipk", "htau", "en", "cap")
     rec: dict[str, list] = {k: [] for k in keys}
     couplings = tuple(getattr(base, "coupling_names", ())) if getattr(base, "wearer", "payload") == "strapped" else ()
     unstable = False
@@ -59,6 +59,8 @@ def run_episode(
         rec["w"].append(np.asarray(info["human_wrench"], dtype=float))
         rec["eig"].append(float(min_eig()) if min_eig is not None else float("nan"))
         rec["sat"].append(int(info.get("saturated_substeps", 0)))
+        rec["en"].append(float(info.get("energy", np.nan)))
+        rec["cap"].append(float(info.get("human_at_cap", np.nan)))
         if couplings:  # the strapped wearer: every coupling's mean square over the step, its peak, the person's torque
             rec["ims"].append([np.asarray(info["interaction_rms"][c], dtype=float) ** 2 for c in couplings])
             rec["ipk"].append([float(info["interaction_peak"][c]) for c in couplings])
@@ -97,6 +99,8 @@ def run_episode(
         interaction_ms=arr("ims", (len(couplings), 6)) if couplings else np.zeros((0, 0, 6)),
         interaction_peak=arr("ipk", (len(couplings),)) if couplings else np.zeros((0, 0)),
         human_torque=arr("htau", (7,)) if couplings else np.zeros((0, 7)),
+        energy=arr("en", ()),
+        human_at_cap=arr("cap", ()),
     )
 
 

@@ -39,27 +39,49 @@ def iqm(scores: np.ndarray) -> float:
     return float(np.dot(w, x) / w.sum())
 
 
-def stratified_bootstrap_ci(
-    scores: np.ndarray, statistic=iqm, *, reps: int = 2000, confidence: float = 0.95, seed: int = 0
+def _bootstrap(
+    scores: np.ndarray, statistic, reps: int, confidence: float, seed: int, resample
 ) -> tuple[float, float, float]:
-    """(point estimate, lower, upper): ``statistic`` of ``scores`` (runs, tasks) and the percentile interval of
-    its stratified-bootstrap distribution (``reps`` replicates, each task's runs resampled with replacement,
-    from ``numpy.random.default_rng(seed)``)."""
+    """(statistic, lower, upper) of ``resample(x, rng)`` replicates' percentile interval."""
     x = _scores(scores)
     if reps < 1:
         raise ValueError(f"reps must be >= 1, got {reps}")
     if not 0.0 < confidence < 1.0:
         raise ValueError(f"confidence must be in (0, 1), got {confidence}")
     rng = np.random.default_rng(seed)
-    runs, tasks = x.shape
-    cols = np.arange(tasks)
-    stats = np.empty(reps)
-    for r in range(reps):
-        idx = rng.integers(0, runs, size=(runs, tasks))
-        stats[r] = statistic(x[idx, cols])
+    stats = np.array([statistic(resample(x, rng)) for _ in range(reps)])
     alpha = 0.5 * (1.0 - confidence)
     lo, hi = np.percentile(stats, [100.0 * alpha, 100.0 * (1.0 - alpha)])
     return float(statistic(x)), float(lo), float(hi)
+
+
+def stratified_bootstrap_ci(
+    scores: np.ndarray, statistic=iqm, *, reps: int = 2000, confidence: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """(point estimate, lower, upper): ``statistic`` of ``scores`` (runs, tasks) and the percentile interval of
+    its stratified-bootstrap distribution (``reps`` replicates, each task's runs resampled with replacement,
+    from ``numpy.random.default_rng(seed)``)."""
+
+    def resample(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        runs, tasks = x.shape
+        return x[rng.integers(0, runs, size=(runs, tasks)), np.arange(tasks)]
+
+    return _bootstrap(scores, statistic, reps, confidence, seed, resample)
+
+
+def two_level_bootstrap_ci(
+    scores: np.ndarray, statistic=iqm, *, reps: int = 2000, confidence: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """(point estimate, lower, upper) as ``stratified_bootstrap_ci``, but every replicate resamples the runs *and*
+    the tasks with replacement (``scores[r][:, t]`` for a draw r of the runs and t of the tasks): the interval then
+    covers which episodes were drawn as well as which seeds, so it is wider than the stratified one that keeps
+    the episodes fixed."""
+
+    def resample(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        runs, tasks = x.shape
+        return x[np.ix_(rng.integers(0, runs, size=runs), rng.integers(0, tasks, size=tasks))]
+
+    return _bootstrap(scores, statistic, reps, confidence, seed, resample)
 
 
 def performance_profile(scores: np.ndarray, thresholds: np.ndarray) -> np.ndarray:

@@ -1,0 +1,247 @@
+"""The wearer's benchmark, part 1: a multi-objective gain search per controller family, the same for every family.
+
+Every family (``search_spaces.FAMILIES``) gets the same budget: ``--trials`` trials in each of the studies of the
+sampler seeds ``--seeds`` (TPE, multivariate, seeded), the same tuning episodes (seeds ``TUNING_SEED`` …, none of
+them held out), two objectives, both minimised:
+
+1. tracking J = position RMSE (mm) + ``ORI_WEIGHT_MM_PER_DEG`` × orientation RMSE (deg), mean over the episodes;
+2. the RMS interaction force (N) between the exo and the person: on ExoArm-v1 all cuff and handle forces together
+   (``EpisodeLog.metrics()["rms_interaction_force"]``), on ExoArm-v0 the handle's,
+
+and two constraints (Optuna's ``Trial.set_constraint``, which its TPE honours: a trial is feasible when every value
+is ≤ 0): the fraction of
+substeps with a joint at its torque limit at most ``--max-saturation`` (mean over the episodes), and no unstable
+episode. No penalty is added to an objective. The first trial of every study is the family's default gains.
+
+    exo-gym fronts --family vdc-nal --seeds 0 1 2 --trials 100     # runs/fronts_NNN/vdc-nal.json
+
+A second run with the same ``--storage`` resumes every study up to ``--trials`` complete trials. The report holds
+every trial (parameters, both objectives, constraints, the wearer's metrics) for ``exo-gym wearable``, which picks
+the fronts and the wearable points and evaluates them on held-out episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+import warnings
+from typing import Any
+
+from exo_gym.experiments import search_spaces as spaces
+from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.tuning import (
+    ORI_WEIGHT_MM_PER_DEG,
+    TUNING_SEED,
+    StorageError,
+    check_storage_url,
+    sqlite_parent,
+)
+
+OBJECTIVES = ("tracking_J", "rms_interaction_force_N")
+"""The two objectives of every study (both minimised)."""
+
+CONSTRAINTS = ("saturation_minus_max", "unstable_episodes")
+"""The constraint values (feasible: every one ≤ 0)."""
+
+DEFAULT_STORAGE = "sqlite:///runs/fronts/optuna.db"
+
+METRICS_KEPT = (
+    "pos_rmse_mm_mean",
+    "ori_rmse_deg_mean",
+    "rms_interaction_force",
+    "peak_interaction_force",
+    "saturation",
+    "unstable",
+    "energy_j",
+    "rms_jerk",
+    "human_at_cap",
+    "rms_human_torque",
+)
+"""The summary entries every trial keeps (``user_attrs["metrics"]``)."""
+
+
+def tracking_j(summary: dict[str, Any]) -> float:
+    """J of an evaluation summary: position RMSE (mm) + ORI_WEIGHT_MM_PER_DEG × orientation RMSE (deg)."""
+    return float(summary["pos_rmse_mm_mean"] + ORI_WEIGHT_MM_PER_DEG * summary["ori_rmse_deg_mean"])
+
+
+def study_name(family: str, seed: int, prefix: str = "front") -> str:
+    return f"{prefix}-{family}-s{seed}"
+
+
+def open_front_study(name: str, storage: str, seed: int) -> Any:
+    """Create or join a two-objective study with a seeded multivariate TPE that honours the constraints."""
+    import optuna
+
+    if (why := check_storage_url(storage)) is not None:
+        raise StorageError(f"--storage {why}")
+    if (parent := sqlite_parent(storage)) is not None:
+        parent.mkdir(parents=True, exist_ok=True)
+    sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True)  # it reads the trials' set_constraint values
+    try:
+        return optuna.create_study(
+            study_name=name, storage=storage, directions=["minimize", "minimize"], sampler=sampler
+        ), True
+    except optuna.exceptions.DuplicatedStudyError:
+        study = optuna.load_study(study_name=name, storage=storage, sampler=sampler)
+        if len(study.directions) != 2:
+            raise StorageError(f"study {name!r} in {storage} is not a two-objective study") from None
+        return study, False
+
+
+def evaluate_params(family: str, params: dict[str, float], args: argparse.Namespace, n: int) -> dict[str, Any]:
+    """The tuning episodes' summary of one parameter set."""
+    from exo_gym.experiments.evaluation import evaluate_controllers
+
+    return evaluate_controllers(
+        [family],
+        episodes=args.episodes,
+        seed=args.tuning_seed,
+        episode_duration=args.duration,
+        progress=False,
+        controller_kwargs=spaces.controller_kwargs(family, params, n),
+        env_id=args.env,
+    )[family]
+
+
+def make_objective(family: str, args: argparse.Namespace, n: int) -> Any:
+    def objective(trial: Any) -> tuple[float, float]:
+        params = spaces.suggest(trial, family, n)
+        with warnings.catch_warnings():  # the NAL's κ warning of a small γ: the constraints judge the outcome
+            warnings.simplefilter("ignore", RuntimeWarning)
+            s = evaluate_params(family, params, args, n)
+        j, f = tracking_j(s), float(s["rms_interaction_force"])
+        trial.set_user_attr("metrics", {k: s.get(k) for k in METRICS_KEPT})
+        trial.set_constraint(CONSTRAINTS[0], float(s["saturation"]) - args.max_saturation)
+        trial.set_constraint(CONSTRAINTS[1], float(s["unstable"]))
+        if not (math.isfinite(j) and math.isfinite(f)):  # a diverged episode: infeasible, and no NaN for TPE
+            return 1e6, 1e6
+        return j, f
+
+    return objective
+
+
+def trial_rows(study: Any) -> list[dict[str, Any]]:
+    """Every complete trial: number, parameters, objectives, constraints, feasibility, the wearer's metrics."""
+    import optuna
+
+    rows = []
+    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
+        c = [float(t.constraints.get(k, 1.0)) for k in CONSTRAINTS]
+        rows.append(
+            {
+                "number": t.number,
+                "values": list(t.values),
+                "constraints": c,
+                "feasible": all(v <= 0.0 for v in c),
+                "params": t.params,
+                "metrics": t.user_attrs.get("metrics", {}),
+            }
+        )
+    return rows
+
+
+def run_family(args: argparse.Namespace, family: str, n: int = 7) -> dict[str, Any]:
+    """Run (or resume) every seed's study of ``family`` up to ``args.trials`` complete trials; the report."""
+    import optuna
+    from tqdm.auto import tqdm
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    studies: dict[str, Any] = {}
+    t0 = time.time()
+    for seed in args.seeds:
+        name = study_name(family, seed, args.prefix)
+        study, created = open_front_study(name, args.storage, seed)
+        if created:
+            study.enqueue_trial(spaces.default_params(family, n))
+        done = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+        todo = max(args.trials - done, 0)
+        bar = tqdm(total=args.trials, initial=done, desc=f"{family} seed {seed}", disable=args.no_progress)
+        objective = make_objective(family, args, n)
+        while todo > 0:
+            study.optimize(objective, n_trials=1, gc_after_trial=True)
+            done_now = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+            bar.update(done_now - bar.n)
+            todo = args.trials - done_now
+        bar.close()
+        studies[str(seed)] = {"study": name, "sampler_seed": seed, "trials": trial_rows(study)}
+    return {
+        "family": family,
+        "env": args.env,
+        "objectives": list(OBJECTIVES),
+        "directions": ["minimize", "minimize"],
+        "objective_definition": f"tracking_J = pos_rmse_mm + {ORI_WEIGHT_MM_PER_DEG:.4f} * ori_rmse_deg (mean over "
+        "the tuning episodes); rms_interaction_force_N = RMS over the episodes of every coupling's force",
+        "constraints": list(CONSTRAINTS),
+        "constraint_definition": f"mean saturation - {args.max_saturation:g} <= 0; unstable episodes <= 0",
+        "max_saturation": args.max_saturation,
+        "sampler": "optuna.samplers.TPESampler(seed=sampler_seed, multivariate=True); constraints by "
+        "Trial.set_constraint",
+        "trials_per_seed": args.trials,
+        "seeds": list(args.seeds),
+        "tuning_episodes": {"first_seed": args.tuning_seed, "episodes": args.episodes, "duration_s": args.duration},
+        "search_space": spaces.describe(family, n),
+        "default_params": spaces.default_params(family, n),
+        "wall_s_this_run": time.time() - t0,
+        "studies": studies,
+    }
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description="The wearer's benchmark, part 1: a two-objective Optuna search (tracking J, RMS interaction "
+        "force) of one controller family's gains, with torque saturation and unstable episodes as constraints, "
+        "one study per sampler seed, all on the same tuning episodes. A second run resumes the studies. "
+        "Then: exo-gym wearable.",
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument("--family", required=True, nargs="+", choices=spaces.FAMILIES, help="controller families")
+    p.add_argument("--env", choices=("ExoArm-v1", "ExoArm-v0"), default="ExoArm-v1", help="the wearer")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="sampler seeds: one study each")
+    p.add_argument("--trials", type=int, default=100, help="complete trials per study")
+    p.add_argument("--episodes", type=int, default=3, help="tuning episodes per trial")
+    p.add_argument("--tuning-seed", type=int, default=TUNING_SEED, help="first tuning episode seed")
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument("--max-saturation", type=float, default=0.01, help="constraint: mean saturation fraction")
+    p.add_argument("--storage", default=DEFAULT_STORAGE, help="Optuna storage URL")
+    p.add_argument("--prefix", default="front", help="study names are PREFIX-FAMILY-sSEED")
+    add_out(p, "fronts", "one report per family, FAMILY.json")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    if args.trials < 1 or args.episodes < 1:
+        p.error(f"--trials and --episodes must be >= 1, got {args.trials}, {args.episodes}")
+    if len(set(args.seeds)) != len(args.seeds):
+        p.error(f"--seeds must differ, got {args.seeds}")
+    if not 0.0 <= args.max_saturation < 1.0:
+        p.error(f"--max-saturation must be a fraction in [0, 1), got {args.max_saturation}")
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        p.error(f"--duration must be > 0 s, got {args.duration}")
+    if args.tuning_seed < 1000:
+        p.error(f"--tuning-seed {args.tuning_seed} would overlap the held-out episodes (seeds 0 …)")
+    if (why := check_storage_url(args.storage)) is not None:
+        p.error(f"--storage {why}")
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    from exo_gym.experiments.reporting import write_json
+
+    p = build_parser()
+    args = p.parse_args(argv)
+    check_args(p, args)
+    out = resolve_out(args.out, "fronts")
+    reports = {}
+    for family in args.family:
+        try:
+            report = run_family(args, family)
+        except StorageError as exc:
+            p.error(str(exc))
+        write_json(str(out / f"{family}.json"), report)
+        n_feasible = sum(r["feasible"] for s in report["studies"].values() for r in s["trials"])
+        n_all = sum(len(s["trials"]) for s in report["studies"].values())
+        print(f"{family}: {n_all} trials over seeds {args.seeds}, {n_feasible} feasible; wrote {out / family}.json")
+        reports[family] = report
+    return reports

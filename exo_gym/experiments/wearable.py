@@ -1,0 +1,314 @@
+"""The wearer's benchmark, part 2: each family's Pareto front and wearable point, judged on held-out episodes.
+
+From the reports of ``exo-gym fronts`` (one per family, every trial of every sampler seed's study):
+
+- the **front** of a family: its feasible trials (saturation within the bound, no unstable episode) that no other
+  feasible trial of the family beats on both tracking J and RMS interaction force, pooled over the seeds;
+- the **force budget**: the RMS interaction force of the paper's VDC-NAL gains on the same tuning episodes (the
+  first, enqueued trial of every ``vdc-nal`` study), unless ``--force-budget`` gives one in N;
+- a family's **wearable point** of one sampler seed: the feasible trial of that seed's study with the best J whose
+  force is within the budget. Each seed's point is a repetition of the whole tuning procedure.
+
+Every seed's wearable point and every family's default gains then run on the same ``--episodes`` held-out episodes
+(seeds ``--seed`` …). The report gives, per family, the IQM and a 95 % interval of every metric over the
+(sampler seed × episode) matrix, resampling seeds and episodes (``two_level_bootstrap_ci``), and each family's
+improvement over the paper's gains on the same episodes, **in %, positive = the family's point is better** (lower
+J, lower force).
+
+    exo-gym wearable --fronts runs/fronts_001 --episodes 30      # runs/wearable_NNN/results.json + PNGs
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from exo_gym.experiments import search_spaces as spaces
+from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.tuning import ORI_WEIGHT_MM_PER_DEG
+
+REFERENCE = "vdc-nal"
+"""The family whose default (the paper's gains) sets the force budget and is the reference of the improvements."""
+
+METRICS = (
+    "tracking_j",
+    "pos_rmse_mm",
+    "ori_rmse_deg",
+    "rms_interaction_force",
+    "peak_interaction_force",
+    "rms_human_torque",
+    "human_at_cap",
+    "saturation",
+    "mech_power_w",
+    "rms_jerk",
+)
+"""Per-episode metrics summarised for every row (``EpisodeLog.metrics`` plus tracking J)."""
+
+
+def pareto_front(points: np.ndarray) -> np.ndarray:
+    """Indices of the non-dominated rows of ``points`` (k, 2), both minimised, sorted by the first column. A point
+    is dominated when another is no worse in both and better in one."""
+    p = np.asarray(points, dtype=float)
+    keep = []
+    for i in range(len(p)):
+        others = np.delete(p, i, axis=0)
+        dominated = np.any(np.all(others <= p[i], axis=1) & np.any(others < p[i], axis=1))
+        if not dominated:
+            keep.append(i)
+    keep = np.array(keep, dtype=int)
+    return keep[np.argsort(p[keep, 0], kind="stable")] if keep.size else keep
+
+
+def load_fronts(folder: str | Path, families: tuple[str, ...] = spaces.FAMILIES) -> dict[str, dict[str, Any]]:
+    """The ``exo-gym fronts`` reports ``folder/<family>.json`` present (a ValueError if none is)."""
+    folder = Path(folder)
+    out = {}
+    for f in families:
+        path = folder / f"{f}.json"
+        if path.is_file():
+            with open(path) as fh:
+                out[f] = json.load(fh)
+    if not out:
+        raise ValueError(f"no fronts report (FAMILY.json for FAMILY in {families}) in {folder}")
+    return out
+
+
+def default_trial(report: dict[str, Any], seed: str) -> dict[str, Any] | None:
+    """The study's trial with the family's default parameters (its first, enqueued trial)."""
+    d = report["default_params"]
+    return next((t for t in report["studies"][seed]["trials"] if t["params"] == d), None)
+
+
+def force_budget(reports: dict[str, dict[str, Any]]) -> float:
+    """The RMS interaction force (N) of the paper's gains on the tuning episodes (the reference family's default
+    trial, the same in every seed's study)."""
+    if REFERENCE not in reports:
+        raise ValueError(f"the force budget is the {REFERENCE} default's force: give its report or --force-budget")
+    rep = reports[REFERENCE]
+    values = [t["values"][1] for s in rep["studies"] if (t := default_trial(rep, s)) is not None]
+    if not values:
+        raise ValueError(f"the {REFERENCE} report has no trial at the default gains")
+    return float(values[0])
+
+
+def wearable_trial(trials: list[dict[str, Any]], budget: float) -> dict[str, Any] | None:
+    """The feasible trial with the lowest J whose force is at most ``budget`` (None if there is none)."""
+    ok = [t for t in trials if t["feasible"] and t["values"][1] <= budget]
+    return min(ok, key=lambda t: t["values"][0]) if ok else None
+
+
+def best_so_far(trials: list[dict[str, Any]], budget: float, n: int) -> list[float | None]:
+    """The wearable J after each of the first ``n`` trials (by trial number; None while none qualifies)."""
+    out: list[float | None] = []
+    best = math.inf
+    by_number = sorted(trials, key=lambda t: t["number"])
+    for k in range(n):
+        if k < len(by_number):
+            t = by_number[k]
+            if t["feasible"] and t["values"][1] <= budget:
+                best = min(best, t["values"][0])
+        out.append(best if math.isfinite(best) else None)
+    return out
+
+
+def select(reports: dict[str, dict[str, Any]], budget: float) -> dict[str, Any]:
+    """Per family: the front (pooled over seeds), every seed's wearable point and best-so-far curve, and the
+    parameters of each point that sit at a bound of the search space."""
+    out = {}
+    for family, rep in reports.items():
+        pooled = [dict(t, sampler_seed=int(s)) for s, st in rep["studies"].items() for t in st["trials"]]
+        feasible = [t for t in pooled if t["feasible"]]
+        idx = pareto_front(np.array([t["values"] for t in feasible])) if feasible else np.array([], int)
+        points = {}
+        for s, st in rep["studies"].items():
+            t = wearable_trial(st["trials"], budget)
+            if t is not None:
+                points[s] = {
+                    "trial": t["number"],
+                    "values": t["values"],
+                    "params": t["params"],
+                    "at_bounds": spaces.at_bounds(family, t["params"], 7),
+                }
+        out[family] = {
+            "n_trials": {s: len(st["trials"]) for s, st in rep["studies"].items()},
+            "n_feasible": {s: sum(t["feasible"] for t in st["trials"]) for s, st in rep["studies"].items()},
+            "front": [
+                {"values": feasible[i]["values"], "sampler_seed": feasible[i]["sampler_seed"]} for i in idx.tolist()
+            ],
+            "wearable": points,
+            "best_so_far": {
+                s: best_so_far(st["trials"], budget, rep["trials_per_seed"]) for s, st in rep["studies"].items()
+            },
+        }
+    return out
+
+
+def episode_matrix(rows: list[list[dict[str, float]]], key: str) -> np.ndarray:
+    """(runs, episodes) of one metric from per-episode metric dicts (tracking J computed here)."""
+
+    def value(m: dict[str, float]) -> float:
+        if key == "tracking_j":
+            return float(m["pos_rmse_mm"] + ORI_WEIGHT_MM_PER_DEG * m["ori_rmse_deg"])
+        return float(m[key])
+
+    return np.array([[value(m) for m in run] for run in rows])
+
+
+def interval(x: np.ndarray, seed: int = 0) -> dict[str, Any]:
+    """IQM and its 95 % two-level bootstrap interval of a (runs, episodes) matrix, and the plain mean."""
+    from exo_gym.experiments.statistics import iqm, two_level_bootstrap_ci
+
+    if not np.all(np.isfinite(x)):
+        return {"iqm": None, "ci95": [None, None], "mean": None}
+    est, lo, hi = two_level_bootstrap_ci(x, iqm, reps=2000, confidence=0.95, seed=seed)
+    return {"iqm": est, "ci95": [lo, hi], "mean": float(np.mean(x))}
+
+
+def improvement(candidate: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """Per-episode improvement in % of every candidate run over the reference on the same episode: 100 (r − c)/r
+    (positive: the candidate is lower, i.e. better)."""
+    return 100.0 * (reference[None, :] - candidate) / reference[None, :]
+
+
+def held_out(
+    reports: dict[str, dict[str, Any]], chosen: dict[str, Any], args: argparse.Namespace
+) -> dict[str, dict[str, Any]]:
+    """Every family's default and every seed's wearable point on the held-out episodes: per-episode metrics."""
+    from exo_gym.experiments.evaluation import evaluate_controllers
+
+    env = next(iter(reports.values()))["env"]
+    rows: dict[str, dict[str, Any]] = {}
+    for family in reports:
+        runs = [("default", spaces.default_params(family, 7))]
+        runs += [(f"seed{s}", p["params"]) for s, p in chosen[family]["wearable"].items()]
+        for label, params in runs:
+            s = evaluate_controllers(
+                [family],
+                episodes=args.episodes,
+                seed=args.seed,
+                episode_duration=args.duration,
+                progress=not args.no_progress,
+                controller_kwargs=spaces.controller_kwargs(family, params, 7),
+                env_id=env,
+            )[family]
+            rows.setdefault(family, {})[label] = {
+                "params": params,
+                "per_episode": [{k: m[k] for k in METRICS if k in m} for m in s["per_episode"]],
+                "unstable": s["unstable"],
+                "seeds": s["seeds"],
+            }
+    return rows
+
+
+def summarise(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Per family: its default's and its wearable points' intervals of every metric, and the improvements over the
+    paper's gains (the reference family's default) in % (positive: better)."""
+    ref = rows[REFERENCE]["default"]["per_episode"] if REFERENCE in rows else None
+    out: dict[str, Any] = {}
+    for family, runs in rows.items():
+        points = [r["per_episode"] for k, r in runs.items() if k != "default"]
+        entry: dict[str, Any] = {
+            "default": {k: interval(episode_matrix([runs["default"]["per_episode"]], k)) for k in METRICS},
+            "unstable": {k: r["unstable"] for k, r in runs.items()},
+        }
+        if points:
+            entry["wearable"] = {k: interval(episode_matrix(points, k)) for k in METRICS}
+            if ref is not None:
+                entry["improvement_over_paper_pct"] = {
+                    k: interval(improvement(episode_matrix(points, k), episode_matrix([ref], k)[0]))
+                    for k in ("tracking_j", "pos_rmse_mm", "rms_interaction_force", "peak_interaction_force")
+                }
+        out[family] = entry
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description="The wearer's benchmark, part 2: from the fronts reports (exo-gym fronts), each family's Pareto "
+        "front and wearable point (the best tracking within the paper's gains' interaction force, saturation and "
+        "stability constraints met), every sampler seed's point on the held-out episodes, IQM with 95 % intervals "
+        "over seeds and episodes, and the plots.",
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument("--fronts", required=True, help="folder of the fronts reports (FAMILY.json)")
+    p.add_argument("--episodes", type=int, default=30, help="held-out episodes per row (seeds seed, seed+1, …)")
+    p.add_argument("--seed", type=int, default=0, help="first held-out seed")
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument("--force-budget", type=float, default=None, help="N (None: the paper's gains' tuning force)")
+    p.add_argument("--no-eval", action="store_true", help="only the fronts and points, no held-out episodes")
+    add_out(p, "wearable", "results.json, pareto.png, best_so_far.png")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    from exo_gym.experiments.front_plots import plot_best_so_far, plot_fronts
+    from exo_gym.experiments.reporting import write_json
+
+    p = build_parser()
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.force_budget is not None and not (math.isfinite(args.force_budget) and args.force_budget > 0):
+        p.error(f"--force-budget must be > 0 N, got {args.force_budget}")
+    try:
+        reports = load_fronts(args.fronts)
+        budget = args.force_budget if args.force_budget is not None else force_budget(reports)
+    except ValueError as exc:
+        p.error(str(exc))
+    tuning = {f: r["tuning_episodes"] for f, r in reports.items()}
+    if len({json.dumps(v, sort_keys=True) for v in tuning.values()}) != 1:
+        p.error(f"the fronts reports were tuned on different episodes: {tuning}")
+    chosen = select(reports, budget)
+    out = resolve_out(args.out, "wearable")
+    result: dict[str, Any] = {
+        "env": next(iter(reports.values()))["env"],
+        "force_budget_N": budget,
+        "force_budget_source": "--force-budget" if args.force_budget is not None else f"{REFERENCE} default gains",
+        "sign_convention": "improvement in %, positive = better (lower) than the paper's gains on the same episode",
+        "tuning": {
+            f: {
+                "trials_per_seed": r["trials_per_seed"],
+                "seeds": r["seeds"],
+                "objectives": r["objectives"],
+                "constraints": r["constraints"],
+                "max_saturation": r["max_saturation"],
+                "n_parameters": r["search_space"]["n_parameters"],
+                "n_per_joint": r["search_space"]["n_per_joint"],
+                "n_shared": r["search_space"]["n_shared"],
+                "episodes": r["tuning_episodes"],
+            }
+            for f, r in reports.items()
+        },
+        "selection": chosen,
+        "held_out_config": {"episodes": args.episodes, "first_seed": args.seed, "duration_s": args.duration},
+    }
+    plot_fronts(reports, chosen, budget, str(out / "pareto.png"))
+    plot_best_so_far(chosen, str(out / "best_so_far.png"))
+    if not args.no_eval:
+        rows = held_out(reports, chosen, args)
+        result["held_out"] = rows
+        result["summary"] = summarise(rows)
+        print_summary(result)
+    write_json(str(out / "results.json"), result)
+    print(f"wrote {out}/results.json, pareto.png, best_so_far.png")
+    return result
+
+
+def print_summary(result: dict[str, Any]) -> None:
+    print(f"force budget {result['force_budget_N']:.2f} N ({result['force_budget_source']})")
+    for family, e in result["summary"].items():
+        w = e.get("wearable")
+        if w is None:
+            print(f"{family:16s} no wearable point")
+            continue
+        j, f = w["tracking_j"], w["rms_interaction_force"]
+        print(
+            f"{family:16s} J IQM {j['iqm']:.2f} [{j['ci95'][0]:.2f}, {j['ci95'][1]:.2f}]  "
+            f"force {f['iqm']:.2f} N [{f['ci95'][0]:.2f}, {f['ci95'][1]:.2f}]"
+        )

@@ -1,0 +1,148 @@
+"""The wearer's benchmark (``exo-gym fronts`` then ``exo-gym wearable``): equal per-joint freedom per family, the
+defaults are the baseline table's gains, the front is exactly the non-dominated feasible set, the wearable point is
+the best tracking within the budget, improvements are positive when the candidate is better, and the two-level
+bootstrap resamples episodes as well as seeds."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from exo_gym.control import PAPER_GAINS, make_controller
+from exo_gym.experiments import search_spaces as spaces
+from exo_gym.experiments import wearable
+from exo_gym.experiments.statistics import iqm, stratified_bootstrap_ci, two_level_bootstrap_ci
+
+
+def test_every_family_has_the_same_number_of_gains_per_joint() -> None:
+    per_joint = {f: spaces.describe(f, 7)["n_per_joint"] for f in spaces.FAMILIES}
+    assert set(per_joint.values()) == {2}, per_joint
+    for f in spaces.FAMILIES:
+        d = spaces.describe(f, 7)
+        assert d["n_parameters"] == 7 * d["n_per_joint"] + d["n_shared"]
+        assert "xi" in d["gains"]  # every family tunes the shared CLIK
+
+
+def test_defaults_are_the_baseline_gains_and_lie_inside_the_ranges() -> None:
+    kw = spaces.controller_kwargs("vdc-nal", spaces.default_params("vdc-nal", 7), 7)
+    np.testing.assert_array_equal(kw["K_B"], np.array([PAPER_GAINS["K_B"] * np.eye(6)] * 7))
+    np.testing.assert_array_equal(kw["k_a"], np.full(7, PAPER_GAINS["k_a"]))
+    assert kw["gamma"] == kw["gamma_a"] == PAPER_GAINS["gamma"] and kw["xi"] == PAPER_GAINS["xi"]
+    for f in spaces.FAMILIES:
+        assert spaces.at_bounds(f, spaces.default_params(f, 7), 7) == []
+
+
+def test_force_and_moment_rows_and_link_scales_reach_the_controller() -> None:
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401
+
+    env = gym.make("ExoArm-v1").unwrapped
+    params = spaces.default_params("vdc-nal", 7) | {"K_B_force": 80.0, "K_B_moment": 0.5, "K_B_scale_3": 4.0}
+    c = make_controller("vdc-nal", env.controller_model, **spaces.controller_kwargs("vdc-nal", params, 7))
+    K = np.asarray(c.K_B)
+    np.testing.assert_allclose(np.diag(K[0]), [80, 80, 80, 0.5, 0.5, 0.5])
+    np.testing.assert_allclose(np.diag(K[2]), [320, 320, 320, 2, 2, 2])
+
+
+def test_per_joint_baseline_gains_give_per_joint_damping() -> None:
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401
+
+    model = gym.make("ExoArm-v1").unwrapped.controller_model
+    p = spaces.default_params("computed-torque", 7) | {"omega_2": 40.0, "zeta_5": 0.3}
+    ct = make_controller("computed-torque", model, **spaces.controller_kwargs("computed-torque", p, 7))
+    w = np.full(7, 20.0)
+    w[1] = 40.0
+    z = np.ones(7)
+    z[4] = 0.3
+    np.testing.assert_allclose(ct.kp, w**2)
+    np.testing.assert_allclose(ct.kd, 2 * z * w)
+    p = spaces.default_params("pd-gravity", 7) | {"kp_1": 900.0, "zeta_1": 1.4}
+    pd = make_controller("pd-gravity", model, **spaces.controller_kwargs("pd-gravity", p, 7))
+    ref = make_controller("pd-gravity", model, kp=900.0, zeta=1.4)
+    assert pd.kp[0] == 900.0 and pd.kd[0] == pytest.approx(ref.kd[0], rel=1e-14)
+    with pytest.raises(ValueError, match="zeta must be a number or 7 numbers"):
+        make_controller("pd-gravity", model, zeta=[0.5, 0.5])
+    with pytest.raises(ValueError, match=r"lack \['kp_7'\]"):
+        spaces.controller_kwargs("pd-gravity", {k: v for k, v in p.items() if k != "kp_7"}, 7)
+
+
+def test_at_bounds_names_the_parameters_at_their_range_ends() -> None:
+    p = spaces.default_params("pd-gravity", 7) | {"kp_3": 1e5, "zeta_2": 0.05, "xi": 5.01}
+    assert sorted(spaces.at_bounds("pd-gravity", p, 7)) == ["kp_3", "xi", "zeta_2"]
+
+
+def test_the_front_is_the_non_dominated_set() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        pts = rng.uniform(0, 1, size=(40, 2))
+        pts[rng.integers(0, 40, 5)] = pts[0]  # ties
+        idx = wearable.pareto_front(pts)
+        front = set(idx.tolist())
+        for i in range(len(pts)):
+            dominated = any(np.all(pts[j] <= pts[i]) and np.any(pts[j] < pts[i]) for j in range(len(pts)))
+            assert (i in front) == (not dominated)
+        assert np.all(np.diff(pts[idx, 0]) >= 0)
+
+
+def _trial(number: int, j: float, f: float, feasible: bool = True) -> dict:
+    return {"number": number, "values": [j, f], "feasible": feasible, "params": {}}
+
+
+def test_the_wearable_point_is_the_best_feasible_tracking_within_the_budget() -> None:
+    trials = [_trial(0, 5.0, 10.0), _trial(1, 1.0, 9.0, False), _trial(2, 2.0, 12.0), _trial(3, 3.0, 9.9)]
+    assert wearable.wearable_trial(trials, 10.0)["number"] == 3
+    assert wearable.wearable_trial(trials, 12.0)["number"] == 2
+    assert wearable.wearable_trial(trials, 1.0) is None
+    curve = wearable.best_so_far(trials, 10.0, 6)
+    assert curve == [5.0, 5.0, 5.0, 3.0, 3.0, 3.0]
+
+
+def test_improvement_is_positive_when_the_candidate_is_lower() -> None:
+    ref = np.array([10.0, 20.0])
+    imp = wearable.improvement(np.array([[5.0, 30.0]]), ref)
+    np.testing.assert_allclose(imp, [[50.0, -50.0]])
+
+
+def test_two_level_bootstrap_resamples_episodes_too() -> None:
+    rng = np.random.default_rng(0)
+    x = rng.normal(0, 1, size=(1, 30)) + np.linspace(-3, 3, 30)  # one run: only the episodes vary
+    est, lo, hi = two_level_bootstrap_ci(x, iqm, reps=500, seed=1)
+    _, slo, shi = stratified_bootstrap_ci(x, iqm, reps=500, seed=1)
+    assert slo == shi == est  # one run per episode: nothing to resample within an episode
+    assert lo < est < hi
+    const = np.full((3, 8), 2.5)
+    assert two_level_bootstrap_ci(const, iqm, reps=50) == (2.5, 2.5, 2.5)
+
+
+def test_fronts_then_wearable_end_to_end(tmp_path) -> None:
+    from exo_gym.experiments import fronts
+
+    storage = f"sqlite:///{tmp_path}/o.db"
+    argv = ["--seeds", "0", "1", "--trials", "2", "--episodes", "1", "--duration", "0.3", "--storage", storage]
+    out = str(tmp_path / "fronts")
+    fronts.main(["--family", "vdc-nal", "pd-gravity", *argv, "--out", out, "--no-progress"])
+    fronts.main(["--family", "pd-gravity", *argv, "--trials", "3", "--out", out, "--no-progress"])  # resumes
+    rep = json.loads((tmp_path / "fronts" / "pd-gravity.json").read_text())
+    for s in ("0", "1"):
+        trials = rep["studies"][s]["trials"]
+        assert len(trials) == 3
+        assert trials[0]["params"] == rep["default_params"]  # the default runs first
+        for t in trials:  # the constraints are the trial's own saturation and stability
+            assert t["constraints"][0] == pytest.approx(t["metrics"]["saturation"] - 0.01)
+            assert t["constraints"][1] == t["metrics"]["unstable"]
+            assert t["feasible"] == (t["constraints"][0] <= 0 and t["constraints"][1] <= 0)
+    res = wearable.main(["--fronts", out, "--episodes", "2", "--duration", "0.3", "--out", str(tmp_path / "w")])
+    vdc = json.loads((tmp_path / "fronts" / "vdc-nal.json").read_text())
+    assert res["force_budget_N"] == vdc["studies"]["0"]["trials"][0]["values"][1]
+    for name in ("results.json", "pareto.png", "best_so_far.png"):
+        assert (tmp_path / "w" / name).stat().st_size > 0
+    rows = res["held_out"]["vdc-nal"]
+    assert len(rows["default"]["per_episode"]) == 2 and rows["default"]["seeds"] == [0, 1]
+    imp = res["summary"]["vdc-nal"].get("improvement_over_paper_pct")
+    if "seed0" in rows and rows["seed0"]["params"] == rows["default"]["params"]:
+        assert imp["tracking_j"]["iqm"] == pytest.approx(0.0, abs=1e-9)
