@@ -28,6 +28,16 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     ),
     "train": ("agents.train_cli", "main", "train a residual (or from-scratch) SB3 agent on ExoArm"),
     "tune": ("agents.tuning", "main", "Optuna search of a controller's gains or the residual SAC's hyperparameters"),
+    "fronts": (
+        "exo_gym.experiments.fronts",
+        "main",
+        "the wearer's benchmark, 1: two-objective gain search per family (tracking, interaction force)",
+    ),
+    "wearable": (
+        "exo_gym.experiments.wearable",
+        "main",
+        "the wearer's benchmark, 2: Pareto fronts, wearable points, held-out episodes with intervals",
+    ),
     "view": ("agents.commands", "view", "MuJoCo's viewer on a controller or a saved agent, or a headless MP4"),
     "soak": ("exo_gym.experiments.soak", "main", "the adaptation under a person who resists, many episodes"),
     "verify": ("exo_gym.experiments.verify_model", "main", "check that VDC models an MJCF arm (against mj_inverse)"),

@@ -18,6 +18,8 @@ from pathlib import Path
 SECTIONS = (
     "baseline_v1",
     "soak_v1",
+    "fronts",
+    "wearable",
     "baseline",
     "paper",
     "soak",
@@ -41,6 +43,13 @@ TUNING_STUDIES: tuple[tuple[str, tuple[str, ...]], ...] = (
 """(target, extra options) of every tuning report in results/tuning/."""
 
 
+FRONT_FAMILIES = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
+"""The families of the wearer's benchmark (one fronts report each, one SQLite storage each)."""
+
+FRONTS_SETTINGS = ("--seeds", "0", "1", "2", "--trials", "100", "--episodes", "3", "--duration", "10")
+"""The budget of every family's search in results/fronts/: 3 sampler seeds × 100 trials × 3 tuning episodes."""
+
+
 def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
     """Section → the ``exo-gym`` command lines (subcommand first) that write its JSON into ``results``."""
     soak = ["soak", "--env", "ExoArm-v0", "--out", f"{results}/soak", "--no-progress"]
@@ -61,6 +70,32 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "robust",
                 "--no-progress",
             ],
+        ],
+        "fronts": [
+            [
+                "fronts",
+                "--family",
+                family,
+                *FRONTS_SETTINGS,
+                "--storage",
+                f"{storage.rsplit('/', 1)[0]}/fronts-{family}.db",
+                "--out",
+                f"{results}/fronts",
+                "--no-progress",
+            ]
+            for family in FRONT_FAMILIES
+        ],
+        "wearable": [
+            [
+                "wearable",
+                "--fronts",
+                f"{results}/fronts",
+                "--episodes",
+                "30",
+                "--out",
+                f"{results}/wearable",
+                "--no-progress",
+            ]
         ],
         "baseline": [["evaluate", "--env", "ExoArm-v0", "--out", f"{results}/baseline", "--no-progress"]],
         "paper": [["reproduce", "--out", f"{results}/paper", "--no-progress"]],

@@ -248,6 +248,8 @@ def _parse(line: list[str]):
         "headline": "agents.headline",
         "generalise": "exo_gym.experiments.generalisation",
         "benchmark": "exo_gym.experiments.benchmark",
+        "fronts": "exo_gym.experiments.fronts",
+        "wearable": "exo_gym.experiments.wearable",
     }[name]
     import importlib
 
@@ -315,6 +317,24 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     cfg = json.loads((res / "generalisation" / "results.json").read_text())["config"]
     for key in ("agent", "episodes", "seed", "duration", "controllers"):
         assert getattr(gen, key) == cfg[key], key
+    for line in steps["fronts"]:
+        args = _parse(line)
+        (family,) = args.family
+        rep = json.loads((res / "fronts" / f"{family}.json").read_text())
+        assert (rep["env"], rep["seeds"], rep["trials_per_seed"], rep["max_saturation"]) == (
+            args.env,
+            args.seeds,
+            args.trials,
+            args.max_saturation,
+        )
+        assert rep["tuning_episodes"] == {
+            "first_seed": args.tuning_seed,
+            "episodes": args.episodes,
+            "duration_s": args.duration,
+        }
+    (wear,) = [_parse(x) for x in steps["wearable"]]
+    cfg = json.loads((res / "wearable" / "results.json").read_text())["held_out_config"]
+    assert cfg == {"episodes": wear.episodes, "first_seed": wear.seed, "duration_s": wear.duration}
     (paper,) = [_parse(x) for x in steps["paper"]]
     exo = json.loads((res / "paper" / "results.json").read_text())["exo"]
     assert (paper.episodes, paper.exo_duration, paper.fast) == (exo["episodes"], exo["duration_s"], False)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import exo_gym  # noqa: F401  (registers the envs)
-from exo_gym.experiments.generalisation import CONDITIONS, agent_label, change_pct, evaluate_conditions
+from exo_gym.experiments.generalisation import CONDITIONS, agent_label, evaluate_conditions, improvement_over
 
 
 def _draws(label: str, seeds=range(4)) -> list[dict]:
@@ -75,7 +75,7 @@ def test_every_row_of_a_condition_runs_the_same_episodes():
         for ka, kb in zip(a["per_episode"], b["per_episode"], strict=True):
             assert ka["pos_rmse_mm"] == pytest.approx(kb["pos_rmse_mm"], rel=1e-9)
             assert ka["rms_human_force"] == pytest.approx(kb["rms_human_force"], rel=1e-9)
-        assert change_pct(rows, "zero", "vdc-nal-robust") == pytest.approx(0.0, abs=1e-7)
+        assert improvement_over(rows, "zero", "vdc-nal-robust") == pytest.approx(0.0, abs=1e-7)
     assert out["payload only (passive)"]["zero"]["rms_human_force"] == 0.0
     # the conditions differ: the heavy person's episodes are not the passive ones
     assert (

@@ -102,10 +102,14 @@ def evaluate_conditions(
     return out
 
 
-def change_pct(rows: Mapping[str, Mapping[str, Any]], row: str, reference: str, key: str = "pos_rmse_mm") -> float:
-    """Change of the mean ``key`` of ``row`` against ``reference`` in % (negative: better)."""
-    b = rows[reference][f"{key}_mean"]
-    return 100.0 * (rows[row][f"{key}_mean"] - b) / b
+def improvement_over(
+    rows: Mapping[str, Mapping[str, Any]], row: str, reference: str, key: str = "pos_rmse_mm"
+) -> float:
+    """Improvement of the mean ``key`` of ``row`` over ``reference`` in % (``statistics.improvement_pct``: positive
+    = ``row`` is better)."""
+    from exo_gym.experiments.statistics import improvement_pct
+
+    return improvement_pct(rows[row][f"{key}_mean"], rows[reference][f"{key}_mean"])
 
 
 def agent_label(run_dir: str) -> str:

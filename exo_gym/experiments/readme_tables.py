@@ -18,6 +18,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+from exo_gym.experiments.generalisation import improvement_over
+
 ROOT = Path.cwd()
 """The repository root the defaults refer to: the working directory (run from the clone's top level)."""
 
@@ -231,10 +233,14 @@ def generalisation_section(data: dict[str, Any], source: str, results_dir: Path)
     agents = data["agents"]
     lines = [
         f"{cfg['episodes']} held-out episodes (seeds {cfg['seed']}…) per condition, the same for every row; position "
-        f"RMSE (mm) / orientation RMSE (deg), mean over episodes; change of the agent against its own controller "
-        f"alone (vdc-nal-robust); from `{source}`.",
+        f"RMSE (mm) / orientation RMSE (deg), mean over episodes; improvement of the agent over its own controller "
+        f"alone (vdc-nal-robust; positive: the agent is better); from `{source}`.",
         "",
-        "| person | " + " | ".join(names) + " | " + " | ".join(f"{a} vs vdc-nal-robust" for a in agents) + " |",
+        "| person | "
+        + " | ".join(names)
+        + " | "
+        + " | ".join(f"{a} improvement over vdc-nal-robust" for a in agents)
+        + " |",
         "|---|" + "---|" * (len(names) + len(agents)),
     ]
     for label, rows in data["results"].items():
@@ -243,13 +249,11 @@ def generalisation_section(data: dict[str, Any], source: str, results_dir: Path)
             + (f" ({rows[n]['unstable']} unstable)" if rows[n]["unstable"] else "")
             for n in names
         ]
-        ch = []
-        for a in agents:
-            b, r = rows["vdc-nal-robust"], rows[a]
-            ch.append(
-                f"{100 * (r['pos_rmse_mm_mean'] / b['pos_rmse_mm_mean'] - 1):+.1f} % / "
-                f"{100 * (r['ori_rmse_deg_mean'] / b['ori_rmse_deg_mean'] - 1):+.1f} %"
-            )
+        ch = [
+            f"{improvement_over(rows, a, 'vdc-nal-robust'):+.1f} % / "
+            f"{improvement_over(rows, a, 'vdc-nal-robust', 'ori_rmse_deg'):+.1f} %"
+            for a in agents
+        ]
         lines.append(f"| {label} | " + " | ".join(cells) + " | " + " | ".join(ch) + " |")
     return lines
 
@@ -385,9 +389,66 @@ def benchmark_section(data: dict[str, Any], source: str, results_dir: Path) -> l
     return lines
 
 
+def _iv(c: dict[str, Any], spec: str = ".2f", unit: str = "") -> str:
+    """'IQM [lo, hi]' of an interval dict (``wearable.interval``)."""
+    if c.get("iqm") is None:
+        return "–"
+    return f"{format(c['iqm'], spec)}{unit} [{format(c['ci95'][0], spec)}, {format(c['ci95'][1], spec)}]"
+
+
+def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The wearer's benchmark (exo-gym fronts, exo-gym wearable): fronts, wearable points, held-out intervals."""
+    tune, ho = data["tuning"], data["held_out_config"]
+    any_t = next(iter(tune.values()))
+    lines = [
+        f"`{data['env']}`. Every family: {any_t['trials_per_seed']} trials × sampler seeds {any_t['seeds']} "
+        f"(multivariate TPE), {any_t['episodes']['episodes']} tuning episodes of {any_t['episodes']['duration_s']:g} s "
+        f"(seeds {any_t['episodes']['first_seed']}…), objectives tracking J and RMS interaction force, constraints "
+        f"saturation ≤ {100 * any_t['max_saturation']:g} % and no unstable episode. Wearable point: the best J "
+        f"with the RMS interaction force within {data['force_budget_N']:.2f} N ({data['force_budget_source']}), one "
+        f"per sampler seed. Held out: {ho['episodes']} episodes (seeds {ho['first_seed']}…) per point; IQM "
+        "[95 % interval, bootstrap over sampler seeds and episodes]. Improvement over the paper's gains (VDC-NAL "
+        f"default) on the same episodes, positive = better. From `{source}`; plots `pareto.png`, `best_so_far.png`.",
+        "",
+        "| family (parameters: per joint + shared) | feasible trials | wearable J (tuning) | held out: J | "
+        "position RMSE (mm) | RMS interaction force (N) | peak force (N) | person's RMS torque (N·m) | "
+        "saturation (mean) | J improvement | force improvement | parameters at a bound |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for family, e in data["summary"].items():
+        t, sel = tune[family], data["selection"][family]
+        feas = sum(sel["n_feasible"].values())
+        total = sum(sel["n_trials"].values())
+        pts = sel["wearable"]
+        tj = ", ".join(f"{p['values'][0]:.2f}" for p in pts.values()) or "none"
+        bounds = sorted({b for p in pts.values() for b in p["at_bounds"]})
+        head = f"{family} ({t['n_per_joint']}×7 + {t['n_shared']})"
+        w = e.get("wearable")
+        if w is None:
+            lines.append(f"| {head} | {feas}/{total} | none | – | – | – | – | – | – | – | – | – |")
+            continue
+        imp = e.get("improvement_over_paper_pct", {})
+        lines.append(
+            f"| {head} | {feas}/{total} | {tj} | {_iv(w['tracking_j'])} | {_iv(w['pos_rmse_mm'])} | "
+            f"{_iv(w['rms_interaction_force'])} | {_iv(w['peak_interaction_force'], '.1f')} | "
+            f"{_iv(w['rms_human_torque'])} | {_pct(w['saturation']['mean'])} | "
+            f"{_iv(imp.get('tracking_j', {}), '+.1f', ' %')} | "
+            f"{_iv(imp.get('rms_interaction_force', {}), '+.1f', ' %')} | {', '.join(bounds) or 'none'} |"
+        )
+    ref = data["summary"].get("vdc-nal", {}).get("default")
+    if ref is not None:
+        lines += [
+            "",
+            f"The paper's gains on the same held-out episodes: J {_iv(ref['tracking_j'])}, position "
+            f"{_iv(ref['pos_rmse_mm'])} mm, RMS interaction force {_iv(ref['rms_interaction_force'])} N.",
+        ]
+    return lines
+
+
 SECTIONS = {
     "baseline_v1": ("baseline_v1/results.json", baseline_section),
     "soak_v1": ("soak_v1/robust.json", lambda d, s, r: soak_section(d, s, r, folder="soak_v1")),
+    "wearable": ("wearable/results.json", wearable_section),
     "baseline": ("baseline/results.json", baseline_section),
     "paper": ("paper/results.json", paper_section),
     "headline": ("headline/results.json", headline_section),

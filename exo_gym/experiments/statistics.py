@@ -16,6 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 
+def improvement_pct(candidate, reference):
+    """The project's one sign convention for a comparison: 100 (reference − candidate) / reference in %, positive
+    when the candidate's value (an error, a force: lower is better) is lower than the reference's. Broadcasts
+    numpy arrays (e.g. (seeds, episodes) candidates against (episodes,) references)."""
+    c, r = np.asarray(candidate, dtype=float), np.asarray(reference, dtype=float)
+    out = 100.0 * (r - c) / r
+    return float(out) if out.ndim == 0 else out
+
+
 def _scores(scores: np.ndarray) -> np.ndarray:
     x = np.asarray(scores, dtype=float)
     if x.ndim != 2 or x.shape[0] < 1 or x.shape[1] < 1:

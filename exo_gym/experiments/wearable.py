@@ -170,9 +170,11 @@ def interval(x: np.ndarray, seed: int = 0) -> dict[str, Any]:
 
 
 def improvement(candidate: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Per-episode improvement in % of every candidate run over the reference on the same episode: 100 (r − c)/r
-    (positive: the candidate is lower, i.e. better)."""
-    return 100.0 * (reference[None, :] - candidate) / reference[None, :]
+    """Per-episode improvement in % of every candidate run over the reference on the same episode
+    (``statistics.improvement_pct``: positive = the candidate is lower, i.e. better)."""
+    from exo_gym.experiments.statistics import improvement_pct
+
+    return improvement_pct(candidate, np.asarray(reference, dtype=float)[None, :])
 
 
 def held_out(
