@@ -38,6 +38,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "main",
         "the wearer's benchmark, 2: Pareto fronts, wearable points, held-out episodes with intervals",
     ),
+    "sag": ("exo_gym.experiments.sag", "main", "why the handle sits below the target: four wearers, signed errors"),
     "view": ("agents.commands", "view", "MuJoCo's viewer on a controller or a saved agent, or a headless MP4"),
     "soak": ("exo_gym.experiments.soak", "main", "the adaptation under a person who resists, many episodes"),
     "verify": ("exo_gym.experiments.verify_model", "main", "check that VDC models an MJCF arm (against mj_inverse)"),

@@ -21,6 +21,7 @@ SECTIONS = (
     "fronts",
     "wearable",
     "baseline",
+    "sag",
     "paper",
     "soak",
     "tuning",
@@ -98,6 +99,7 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
             ]
         ],
         "baseline": [["evaluate", "--env", "ExoArm-v0", "--out", f"{results}/baseline", "--no-progress"]],
+        "sag": [["sag", "--out", f"{results}/sag", "--no-progress"]],
         "paper": [["reproduce", "--out", f"{results}/paper", "--no-progress"]],
         "soak": [
             [

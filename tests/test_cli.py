@@ -250,6 +250,7 @@ def _parse(line: list[str]):
         "benchmark": "exo_gym.experiments.benchmark",
         "fronts": "exo_gym.experiments.fronts",
         "wearable": "exo_gym.experiments.wearable",
+        "sag": "exo_gym.experiments.sag",
     }[name]
     import importlib
 
@@ -335,6 +336,14 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     (wear,) = [_parse(x) for x in steps["wearable"]]
     cfg = json.loads((res / "wearable" / "results.json").read_text())["held_out_config"]
     assert cfg == {"episodes": wear.episodes, "first_seed": wear.seed, "duration_s": wear.duration}
+    (sag,) = [_parse(x) for x in steps["sag"]]
+    cfg = json.loads((res / "sag" / "results.json").read_text())["config"]
+    assert (sag.episodes, sag.seed, sag.duration, sag.controllers) == (
+        cfg["episodes"],
+        cfg["seed"],
+        cfg["duration"],
+        cfg["controllers"],
+    )
     (paper,) = [_parse(x) for x in steps["paper"]]
     exo = json.loads((res / "paper" / "results.json").read_text())["exo"]
     assert (paper.episodes, paper.exo_duration, paper.fast) == (exo["episodes"], exo["duration_s"], False)

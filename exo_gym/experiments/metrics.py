@@ -70,6 +70,7 @@ class EpisodeLog:
             out["saturation"] = float(np.sum(self.saturated_substeps)) / (len(self.t) * self.frame_skip)
         for k, a in enumerate(AXES):
             out[f"pos_rmse_{a}_mm"] = 1e3 * rms(self.pos_error_xyz[:, k])
+            out[f"pos_mean_{a}_mm"] = 1e3 * float(np.mean(self.pos_error_xyz[:, k])) if len(self.t) else float("nan")
         out.update(self.wearer_metrics())
         if self.couplings and len(self.t):
             for c, name in enumerate(self.couplings):  # over every substep: the step's mean squares averaged
@@ -124,6 +125,7 @@ def summarize(logs: Sequence[EpisodeLog], controller: Any = None) -> dict[str, A
         out[f"{key}_std"] = float(np.std(v))
     for a in AXES:
         out[f"pos_rmse_{a}_mm"] = float(np.mean([m[f"pos_rmse_{a}_mm"] for m in per]))
+        out[f"pos_mean_{a}_mm"] = float(np.mean([m[f"pos_mean_{a}_mm"] for m in per]))  # signed e = p_d − p
     out["peak_torque"] = float(np.max([m["peak_torque"] for m in per]))
     out["rms_torque"] = float(np.sqrt(np.mean([m["rms_torque"] ** 2 for m in per])))
     out["rms_human_force"] = float(np.sqrt(np.mean([m["rms_human_force"] ** 2 for m in per])))

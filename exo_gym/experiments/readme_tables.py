@@ -445,11 +445,30 @@ def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> li
     return lines
 
 
+def sag_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The handle's sag (exo-gym sag): the signed mean e_z per wearer and controller."""
+    cfg, res = data["config"], data["results"]
+    names = cfg["controllers"]
+    lines = [
+        f"{cfg['env']}, {cfg['episodes']} held-out episodes (seeds {cfg['seed']}…) per cell, the same in every cell; "
+        f"mean over the episodes of the signed e_z = p_d,z − p_z (mm; > 0: the handle below the target), "
+        f"position RMSE in brackets; from `{source}`.",
+        "",
+        "| wearer | " + " | ".join(names) + " |",
+        "|---|" + "---|" * len(names),
+    ]
+    for label, rows in res.items():
+        cells = [f"{rows[c]['pos_mean_z_mm']:+.2f} ({rows[c]['pos_rmse_mm_mean']:.2f})" for c in names]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
 SECTIONS = {
     "baseline_v1": ("baseline_v1/results.json", baseline_section),
     "soak_v1": ("soak_v1/robust.json", lambda d, s, r: soak_section(d, s, r, folder="soak_v1")),
     "wearable": ("wearable/results.json", wearable_section),
     "baseline": ("baseline/results.json", baseline_section),
+    "sag": ("sag/results.json", sag_section),
     "paper": ("paper/results.json", paper_section),
     "headline": ("headline/results.json", headline_section),
     "benchmark": ("benchmark.json", benchmark_section),

@@ -229,6 +229,37 @@ def summarise(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def write_points(chosen: dict[str, Any], folder: Path) -> dict[str, Any]:
+    """Each family's wearable point over its sampler seeds (the lowest tuning J of the seeds' points: chosen on
+    tuning episodes only) as ``folder/<family>.json`` = ``{"wearable_point": {"controller", "controller_kwargs",
+    …}}``, the file ``exo-gym train --base-gains`` and ``exo-gym headline --base-gains`` read; and the best family
+    by the same rule. Returns {family: file, "best_family": name}."""
+    from exo_gym.experiments.reporting import write_json
+
+    files: dict[str, Any] = {}
+    best: tuple[float, str] | None = None
+    for family, sel in chosen.items():
+        if not sel["wearable"]:
+            continue
+        seed, p = min(sel["wearable"].items(), key=lambda kv: kv[1]["values"][0])
+        point = {
+            "controller": family,
+            "controller_kwargs": spaces.controller_kwargs(family, p["params"], 7),
+            "params": p["params"],
+            "sampler_seed": int(seed),
+            "trial": p["trial"],
+            "tuning_values": p["values"],
+            "rule": "the lowest tuning J of the sampler seeds' wearable points",
+        }
+        path = folder / f"{family}.json"
+        write_json(str(path), {"wearable_point": point})
+        files[family] = str(path)
+        if best is None or p["values"][0] < best[0]:
+            best = (p["values"][0], family)
+    files["best_family"] = best[1] if best else None
+    return files
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         description="The wearer's benchmark, part 2: from the fronts reports (exo-gym fronts), each family's Pareto "
@@ -290,6 +321,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "selection": chosen,
         "held_out_config": {"episodes": args.episodes, "first_seed": args.seed, "duration_s": args.duration},
     }
+    result["points"] = write_points(chosen, out / "points")
     plot_fronts(reports, chosen, budget, str(out / "pareto.png"))
     plot_best_so_far(chosen, str(out / "best_so_far.png"))
     if not args.no_eval:

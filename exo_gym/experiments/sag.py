@@ -1,0 +1,86 @@
+"""Why the handle sits below the target (the README's "steady e_z > 0"): the same controllers on the same
+held-out episodes of ExoArm-v0 under four wearers, with the signed mean error e = p_d − p per axis saved.
+
+- ``intent``: the default person (their arm a payload on the links, their force at the handle);
+- ``intent, no lag``: the same with a zero reaction lag (``lag_range = (0, 0)``);
+- ``passive``: the payload only, no force at the handle;
+- ``none``: no wearer.
+
+If the offset is the payload's weight, it is there with ``passive``, gone with ``none``, and unchanged by the lag.
+
+    exo-gym sag --out results/sag
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+
+CONDITIONS: dict[str, tuple[str, dict[str, Any] | None]] = {
+    "intent": ("intent", None),
+    "intent, no lag": ("intent", {"lag_range": (0.0, 0.0)}),
+    "passive": ("passive", None),
+    "none": ("none", None),
+}
+"""Condition → (human mode, human_options) of ExoArm-v0."""
+
+CONTROLLERS = ("vdc-nal", "vdc-fixed", "pd-gravity", "computed-torque")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description="The handle's sag: the signed mean tracking error per axis of the classical controllers on "
+        "ExoArm-v0 with the default person, without their lag, with their arm's weight only, and with no wearer.",
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument("--episodes", type=int, default=10, help="held-out episodes per row (seeds seed, seed+1, …)")
+    p.add_argument("--seed", type=int, default=0, help="first held-out seed")
+    p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), help="controllers")
+    add_out(p, "sag", "results.json")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    from exo_gym.experiments.evaluation import evaluate_controllers
+    from exo_gym.experiments.reporting import write_json
+
+    p = build_parser()
+    args = p.parse_args(argv)
+    if args.episodes < 1 or not args.duration > 0:
+        p.error(f"--episodes must be >= 1 and --duration > 0, got {args.episodes}, {args.duration}")
+    rows: dict[str, dict[str, Any]] = {}
+    for label, (human, options) in CONDITIONS.items():
+        res = evaluate_controllers(
+            args.controllers,
+            episodes=args.episodes,
+            seed=args.seed,
+            human=human,
+            human_options=options,
+            episode_duration=args.duration,
+            progress=not args.no_progress,
+            env_id="ExoArm-v0",
+        )
+        rows[label] = {
+            c: {k: r[k] for k in ("pos_mean_x_mm", "pos_mean_y_mm", "pos_mean_z_mm", "pos_rmse_mm_mean", "unstable")}
+            for c, r in res.items()
+        }
+        print(label, {c: round(v["pos_mean_z_mm"], 2) for c, v in rows[label].items()})
+    out = resolve_out(args.out, "sag")
+    result = {
+        "config": {
+            "env": "ExoArm-v0",
+            "episodes": args.episodes,
+            "seed": args.seed,
+            "duration": args.duration,
+            "controllers": list(args.controllers),
+        },
+        "conditions": {k: {"human": h, "human_options": o} for k, (h, o) in CONDITIONS.items()},
+        "results": rows,
+    }
+    write_json(str(out / "results.json"), result)
+    print(f"wrote {out}/results.json")
+    return result
