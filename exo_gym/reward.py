@@ -52,10 +52,45 @@ def _sum_sq(a: np.ndarray) -> float:
     return s
 
 
+INTERACTION_FORCE_SCALE = 10.0
+"""N: the interaction term's force unit (its value is the mean-square force in units of (10 N)²)."""
+
+
+def interaction_force_sq(s: StepQuantities) -> float:
+    """The step's interaction force between the exo and the person, squared, in units of
+    (``INTERACTION_FORCE_SCALE`` = 10 N)²: forces only (the moments are left out), summed over the couplings.
+
+    - The strapped wearer (v1: the upper-arm cuff, the forearm cuff and the handle; the ``SubstepRecord`` counts
+      ``interaction_substeps`` > 0): the mean over the step's substeps of Σ_c ‖f_c‖², from ``interaction_sq`` (the
+      per-substep squares both paths sum), i.e. Σ_c of the squared RMS force of coupling c over the step.
+    - The payload wearer (v0: no couplings counted): ‖f‖² of the person's force at the handle
+      (``human_wrench[:3]``) of the step's last substep.
+
+    Typical values at the paper's gains with a zero residual: v1 ≈ 0.7 (Σ_c RMS² ≈ 72 N²), v0 ≈ 0.8; with the
+    position term's 10 ‖e_p‖ ≈ 0.05 per step, an interaction weight of ≈ 0.1 weighs both alike."""
+    rec = s.record
+    total = 0.0
+    if rec.interaction_substeps > 0:
+        for row in rec.interaction_sq.tolist():
+            total += row[0] + row[1] + row[2]
+        total /= rec.interaction_substeps
+    else:
+        f = rec.human_wrench.tolist()
+        total = f[0] * f[0] + f[1] * f[1] + f[2] * f[2]
+    return total / (INTERACTION_FORCE_SCALE * INTERACTION_FORCE_SCALE)
+
+
 REWARD_TERMS: tuple[RewardTerm, ...] = (
     RewardTerm("pos", "pos_error_weight", 10.0, lambda s: s.pos_error, "‖e_p‖ (per metre)"),
     RewardTerm("ori", "ori_error_weight", 1.0, lambda s: s.ori_error_sin, "‖e_o‖ = sin(θ/2)"),
     RewardTerm("ctrl", "ctrl_cost_weight", 0.01, lambda s: _sum_sq(s.action), "‖a‖² of the clipped action"),
+    RewardTerm(
+        "interaction",
+        "interaction_force_weight",
+        0.0,
+        interaction_force_sq,
+        "mean-square exo–person force Σ_c ‖f_c‖² / (10 N)² (``interaction_force_sq``)",
+    ),
 )
 """The reward terms, in the order of the reward sum."""
 

@@ -99,22 +99,25 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     | 36–38 | pose_error e_o = η ε_d − η_d ε − ε_d × ε (paper eq. 38)          | – (‖e_o‖=sin θ/2) |
 
     ## Rewards
-    ``reward = reward_pos + reward_ori + reward_ctrl``:
+    ``reward = reward_pos + reward_ori + reward_ctrl + reward_interaction``:
     - *reward_pos* = −``pos_error_weight`` ‖e_p‖ (default weight 10, per metre),
     - *reward_ori* = −``ori_error_weight`` ‖e_o‖ (default weight 1),
-    - *reward_ctrl* = −``ctrl_cost_weight`` ‖a‖² of the clipped normalised action (default 0.01).
+    - *reward_ctrl* = −``ctrl_cost_weight`` ‖a‖² of the clipped normalised action (default 0.01),
+    - *reward_interaction* = −``interaction_force_weight`` × the step's mean-square exo–person force in (10 N)²
+      (default 0: off): v1 the mean over the substeps of Σ_c ‖f_c‖² over the couplings, v0 ‖f‖² of the person's
+      force at the handle in the last substep (``exo_gym.reward.interaction_force_sq``).
     Each term is in ``info`` as ``reward_<term>``, computed on the state after the step.
 
     ## Info
-    ``reward_pos``, ``reward_ori``, ``reward_ctrl``, ``pos_error`` (‖e_p‖, m), ``ori_error`` (rotation angle
-    between desired and actual orientation, rad), ``is_success`` (both errors below the success thresholds),
-    ``unstable``, ``human_wrench`` ([f; n] in the world frame about the handle point, N and N·m, of the last
-    substep), ``torque`` (total joint torque applied in the last substep, N·m), ``low_level_torque``,
-    ``action_torque``, ``time`` (s), ``saturated`` ((n,) bool: the joints whose total torque was clipped to
-    its limit in the last substep), ``saturated_substeps`` (how many substeps of this step had a joint at its
-    limit), and on a terminal step ``failure`` (the cause). ``reset`` returns ``info["human"]`` (a summary of
-    the drawn person) and ``info["task"]``; the full draws are ``env.unwrapped.human.params`` and
-    ``env.unwrapped.task.trajectory``.
+    ``reward_pos``, ``reward_ori``, ``reward_ctrl``, ``reward_interaction``, ``pos_error`` (‖e_p‖, m),
+    ``ori_error`` (rotation angle between desired and actual orientation, rad), ``is_success`` (both errors
+    below the success thresholds), ``unstable``, ``human_wrench`` ([f; n] in the world frame about the handle
+    point, N and N·m, of the last substep), ``torque`` (total joint torque applied in the last substep, N·m),
+    ``low_level_torque``, ``action_torque``, ``time`` (s), ``saturated`` ((n,) bool: the joints whose total
+    torque was clipped to its limit in the last substep), ``saturated_substeps`` (how many substeps of this step
+    had a joint at its limit), and on a terminal step ``failure`` (the cause). ``reset`` returns
+    ``info["human"]`` (a summary of the drawn person) and ``info["task"]``; the full draws are
+    ``env.unwrapped.human.params`` and ``env.unwrapped.task.trajectory``.
 
     ## Starting State
     A joint configuration drawn uniformly in a comfortable sub-range of the limits (``exo_gym.task``) plus
@@ -183,6 +186,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     | `low_level_controller`  | object     | `None`                  | see *Low-level controller*                     |
     | `residual_scale`        | float/None | `None`                  | None: action = torque; (0, 1]: residual scale  |
     | `compiled`              | bool/None  | `None`                  | see *Compiled substep loop*                    |
+    | `interaction_force_weight` | float   | `0`                     | weight of _reward_interaction_ (≥ 0)           |
     | `render_mode`, `width`, `height`, `camera_id`, `camera_name` | | | as in Gymnasium's MujocoEnv   |
 
     ## Version History
@@ -216,6 +220,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         wearer: str = "payload",
         observe_interaction: bool = False,
         interaction_sensor: dict[str, Any] | None = None,
+        interaction_force_weight: float = 0.0,
         **kwargs: Any,
     ) -> None:
         if default_camera_config is None:
@@ -243,6 +248,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             wearer,
             observe_interaction,
             interaction_sensor,
+            interaction_force_weight,
             **kwargs,
         )
         if wearer not in WEARERS:
@@ -265,6 +271,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
                 "pos_error_weight": (pos_error_weight, False),
                 "ori_error_weight": (ori_error_weight, False),
                 "ctrl_cost_weight": (ctrl_cost_weight, False),
+                "interaction_force_weight": (interaction_force_weight, False),
             },
             human=human,
             human_modes=HUMAN_MODES if wearer == "payload" else ("intent",),
@@ -298,6 +305,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             "pos_error_weight": pos_error_weight,
             "ori_error_weight": ori_error_weight,
             "ctrl_cost_weight": ctrl_cost_weight,
+            "interaction_force_weight": interaction_force_weight,
         }
         weights = {t.name: float(given_weights[t.weight_kwarg]) for t in REWARD_TERMS}
         self._episode_duration = float(episode_duration)
