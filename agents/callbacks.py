@@ -7,6 +7,8 @@
   (SB3's EvalCallback layout: timesteps, results, ep_lengths) and ``eval/pos_rmse.npz`` (timesteps,
   pos_rmse_mm); a resumed run continues both files (``agents.history``) and re-runs the evaluation at its
   checkpoint's step if a kill interrupted it. Saves ``best/best_model.zip``.
+- ``StopWhenFlatCallback``: after every periodic evaluation, whether the learning curve has flattened
+  (``agents.convergence.FlatCriterion``); stops training then if told to (``--stop-when-flat``).
 - ``RolloutCheckpointCallback``: a complete checkpoint set (``agents.checkpoints``) at the end of a rollout once
   ``every`` steps have passed, and at once when SIGINT/SIGTERM asked the run to stop (``StopRequest``).
 """
@@ -167,6 +169,40 @@ class PeriodicEvalCallback(BaseCallback):
                     self.record(f"{Path(self.best_model_dir).name}/best_model.zip", data)
         self.logger.record("time/total_timesteps", t, exclude="tensorboard")
         self.logger.dump(t)
+
+
+class StopWhenFlatCallback(BaseCallback):
+    """Applies ``criterion`` (``agents.convergence.FlatCriterion``) to the mean returns of ``evaluations`` (a
+    ``PeriodicEvalCallback`` earlier in the same ``CallbackList``) after each of its evaluations; ``flat_at`` is
+    the first step at which the curve was flat (None: not yet) and, with ``stop``, training ends there."""
+
+    def __init__(self, evaluations: PeriodicEvalCallback, criterion: Any, stop: bool = True) -> None:
+        super().__init__()
+        self.evaluations, self.criterion, self.stop = evaluations, criterion, bool(stop)
+        self.flat_at: int | None = None
+        self.stopped = False
+        self._seen = 0
+
+    def _on_step(self) -> bool:
+        n = len(self.evaluations.results)
+        if n == self._seen:
+            return True
+        self._seen = n
+        returns = [float(np.mean(r)) for r in self.evaluations.results]
+        if not self.criterion.is_flat(returns):
+            return True
+        if self.flat_at is None:
+            self.flat_at = int(self.evaluations.timesteps[-1])
+        if not self.stop:
+            return True
+        imp = float(self.criterion.improvements(returns)[-1])
+        print(
+            f"learning curve flat at {self.flat_at} steps (best mean return +{imp:.3g} % over the last "
+            f"{self.criterion.evals} evaluations, < {self.criterion.pct:g} %): stopping (--stop-when-flat)",
+            flush=True,
+        )
+        self.stopped = True
+        return False
 
 
 def checkpoint_parts(model: Any) -> dict[str, bytes]:

@@ -18,7 +18,8 @@ from typing import Any
 import yaml
 
 from agents.algorithms import ALGOS
-from exo_gym.control import CONTROLLER_NAMES
+from agents.convergence import FLAT_EVALS, FLAT_PCT, FlatCriterion
+from exo_gym.control import CONTROLLER_NAMES, check_controller_kwargs
 
 BASES = (*CONTROLLER_NAMES, "none")
 """What a run trains on: a controller name is the residual agent's low-level controller (ExoArmResidual-v0 with
@@ -67,7 +68,10 @@ class TrainConfig:
     eval_freq: int = 5000  # env steps between evaluations (total over all envs)
     eval_episodes: int = 3
     checkpoint_freq: int = 10000
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)  # controller_kwargs: the base's gains (agents.base_gains)
+    stop_when_flat: bool = False  # stop once the learning curve is flat (agents.convergence; recorded either way)
+    flat_pct: float = FLAT_PCT  # X of the flattening criterion (%)
+    flat_evals: int = FLAT_EVALS  # K of the flattening criterion (evaluations)
     progress_bar: bool = True
     verbose: int = 0
     device: str = "cpu"
@@ -91,6 +95,11 @@ class TrainConfig:
             )
         else:
             self.env_kwargs["controller"] = self.base
+        if "controller_kwargs" in self.env_kwargs:
+            if self.base == "none":
+                raise ValueError("base 'none' (RL from scratch) has no controller to take controller_kwargs (gains)")
+            check_controller_kwargs(self.base, self.env_kwargs["controller_kwargs"])
+        FlatCriterion(self.flat_pct, self.flat_evals)  # checks them
         if self.version is not None and self.version not in VERSIONS:
             raise ValueError(f"version must be one of {VERSIONS}, got {self.version!r}")
         if self.resume:
@@ -102,6 +111,7 @@ class TrainConfig:
                     f"{env_id_of(self.base, self.version)} (start a new run for that env)"
                 )
             self.version = before
+            self.env_kwargs = resumed_env_kwargs(self)
         if self.version is None:
             self.version = "v1"
         if self.timesteps is not None and self.timesteps < 1:
@@ -119,6 +129,35 @@ class TrainConfig:
     @property
     def env_id(self) -> str:
         return env_id_of(self.base, self.version or "v1")
+
+    @property
+    def criterion(self) -> FlatCriterion:
+        """The learning-curve flattening criterion of the run (``agents.convergence``)."""
+        return FlatCriterion(self.flat_pct, self.flat_evals)
+
+
+def _as_json(value: Any) -> Any:
+    return json.loads(json.dumps(value, default=str))
+
+
+def resumed_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
+    """A resume continues on the run's own env: the env kwargs in its config.json (e.g. the base's gains,
+    ``controller_kwargs``, or a reward weight) that ``cfg`` does not give are the run's; one that ``cfg`` gives
+    with another value is refused (a ValueError naming it); ``cfg``'s others are added."""
+    path = Path(str(cfg.out)) / "config.json"
+    try:
+        before = json.loads(path.read_text())["config"].get("env_kwargs") or {}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return cfg.env_kwargs  # no run yet (agents.training names an unreadable config.json)
+    merged = dict(before)
+    for key, value in cfg.env_kwargs.items():
+        if key in before and _as_json(value) != _as_json(before[key]):
+            raise ValueError(
+                f"--resume: the run in {cfg.out} trains with {key}={_as_json(before[key])!r:.200}; it cannot continue "
+                f"with {key}={_as_json(value)!r:.200} (leave the option out to keep the run's, or start a new run)"
+            )
+        merged[key] = value
+    return merged
 
 
 def recorded_version(cfg: TrainConfig) -> str:

@@ -24,6 +24,16 @@ Examples (exo-gym train = python scripts/train_residual.py):
     exo-gym train --algo sac --base none --timesteps 60000 --out runs/sac_scratch
     exo-gym train --out runs/sac_residual --timesteps 80000 --resume   # continue
     exo-gym train --out runs/        # a new numbered run: runs/sac_001, runs/sac_002, ...
+    exo-gym train --base-gains results/tuning/vdc-nal.json --out runs/sac_on_tuned   # the base at tuned gains
+    exo-gym train --base vdc-nal --controller-kwargs '{"K_B": 5.0, "k_a": 0.5}' --interaction-weight 0.1
+    exo-gym train --timesteps 500000 --stop-when-flat --out runs/sac_long   # until the learning curve flattens
+
+--base-gains FILE: a tuning report (JSON) with a "wearable_point" {"controller": NAME, "controller_kwargs":
+{...}} (or an older report's "target" and "best_params"); its controller is the base unless --base says
+otherwise (then they must agree); --controller-kwargs JSON adds or replaces gains. The gains are saved in
+config.json (env_kwargs.controller_kwargs): --resume and agents.load_agent rebuild the env with them.
+--stop-when-flat: stop when the best periodic-evaluation mean return improved by less than --flat-pct % over
+the last --flat-evals evaluations (agents.convergence; config.json's learning_curve says it either way).
 
 --out DIR (with or without a trailing /): a run directory (it holds exo-gym-run.json, the trainer's marker) is
 that run (--resume continues it, --force deletes the files it wrote and starts over); a DIR that does not exist
@@ -45,6 +55,8 @@ BASES = (*CONTROLLER_NAMES, "none")
 """``agents.config.BASES`` (tested equal), from the controller registry, which imports no torch."""
 DEFAULT_BASE = "vdc-nal-robust"
 """``agents.config.DEFAULT_BASE`` (tested equal)."""
+FLAT_PCT, FLAT_EVALS = 1.0, 5
+"""``agents.convergence.FLAT_PCT`` and ``FLAT_EVALS`` (tested equal)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -62,13 +74,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--base",
         choices=BASES,
-        default=DEFAULT_BASE,
+        default=None,
         metavar="CONTROLLER",
         help=f"the low-level controller under the residual agent, the one that runs and names the run in "
         f"config.json and the TensorBoard folder (tb/<algo>_<base>_1): one of {', '.join(BASES)}; "
-        f"none: RL from scratch on ExoArm-v1/v0 (default: {DEFAULT_BASE}, the residual env's default; "
-        "vdc-nal is the paper's law)",
+        f"none: RL from scratch on ExoArm-v1/v0 (None: the controller of --base-gains, else {DEFAULT_BASE}, "
+        "the residual env's default; vdc-nal is the paper's law)",
     )
+    p.add_argument(
+        "--base-gains",
+        default=None,
+        metavar="FILE",
+        help="the base's gains from a tuning report (JSON): its wearable_point's controller and controller_kwargs, "
+        "or an older report's target and best_params (None: the base's default gains)",
+    )
+    p.add_argument(
+        "--controller-kwargs",
+        default=None,
+        metavar="JSON",
+        help='the base\'s gains as a JSON object, e.g. \'{"K_B": 5.0, "k_a": 0.5}\' (lists for per-link '
+        "gains); its keys replace those of --base-gains (None: the gains of --base-gains, else the default ones)",
+    )
+    p.add_argument(
+        "--interaction-weight",
+        type=float,
+        default=None,
+        help="weight of the reward's interaction-force term (the env's interaction_force_weight, >= 0: the step's "
+        "mean-square exo-person force in (10 N)^2; None: the env's default, 0)",
+    )
+    p.add_argument(
+        "--stop-when-flat",
+        action="store_true",
+        help="stop training once the learning curve is flat (see --flat-pct, --flat-evals; agents.convergence)",
+    )
+    p.add_argument(
+        "--flat-pct",
+        type=float,
+        default=FLAT_PCT,
+        help="flat: the best periodic-evaluation mean return improved by less than this many %% over ...",
+    )
+    p.add_argument("--flat-evals", type=int, default=FLAT_EVALS, help="... the last this many evaluations")
     p.add_argument("--timesteps", type=int, default=None, help="total env steps (None: the YAML's n_timesteps)")
     p.add_argument("--seed", type=int, default=0, help="training seed (model and training episodes)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel training envs (None: the YAML's n_envs or 1)")
@@ -178,9 +223,22 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
     if args.controller is not None:  # the old spelling: the base is the controller
         if args.controller not in BASES[:-1]:
             p.error(f"--controller: unknown controller {args.controller!r}; choose one of {BASES[:-1]}")
-        if args.base not in (DEFAULT_BASE, args.controller):
+        if args.base not in (None, args.controller):
             p.error(f"--controller {args.controller} contradicts --base {args.base}: give the controller as --base")
         args.base = args.controller
+    from agents.base_gains import resolve_base_gains
+
+    try:
+        gains = resolve_base_gains(args.base, args.controller_kwargs, args.base_gains, DEFAULT_BASE)
+    except ValueError as exc:
+        p.error(str(exc))
+    args.base = gains.controller if gains is not None else (args.base or DEFAULT_BASE)
+    if gains is not None:
+        env_kwargs["controller_kwargs"] = gains.kwargs
+    if args.interaction_weight is not None:
+        if not args.interaction_weight >= 0:
+            p.error(f"--interaction-weight must be >= 0, got {args.interaction_weight}")
+        env_kwargs["interaction_force_weight"] = args.interaction_weight
     if args.xml_file is not None:
         from exo_gym.model import resolve_xml
 
@@ -224,7 +282,14 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
             trust=args.trust,
             learning_starts=args.learning_starts,
             version=None if args.env is None else args.env[-2:],
+            stop_when_flat=args.stop_when_flat,
+            flat_pct=args.flat_pct,
+            flat_evals=args.flat_evals,
         )
+        if gains is not None:  # the gains' shapes and ranges, before the run starts
+            from agents.base_gains import check_gains_build
+
+            check_gains_build(cfg.env_id, gains, cfg.env_kwargs)
     except ValueError as exc:
         run.abandon()
         print(f"error: {exc}", file=sys.stderr)

@@ -10,7 +10,9 @@ env (``agents.vec_env``), the algorithm, a periodic evaluation on held-out episo
 the newest *complete* checkpoint without losing steps (``reset_num_timesteps=False``) or replay data, and keeps
 the run's history on one step axis (``agents.history``); periodic evaluations sit on the global step grid
 (multiples of ``eval_freq``, clipped to the run's length so that a short run evaluates at its end).
-SIGINT/SIGTERM save a checkpoint and stop.
+SIGINT/SIGTERM save a checkpoint and stop. config.json's ``learning_curve`` says whether the periodic evaluations
+have flattened (``agents.convergence``); ``stop_when_flat`` ends training there. The base's gains are
+``env_kwargs["controller_kwargs"]`` (``agents.base_gains``), saved in config.json and kept by a resume.
 
 Trust: ``model.zip``, ``vecnormalize.pkl`` and the replay buffer are pickles, and unpickling runs whatever code
 the file names. The trainer records every file's size and SHA-256 when it writes it (checkpoint manifests, the
@@ -40,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from agents.algorithms import ALGOS
-from agents.callbacks import PeriodicEvalCallback, RolloutCheckpointCallback, StopRequest
+from agents.callbacks import PeriodicEvalCallback, RolloutCheckpointCallback, StopRequest, StopWhenFlatCallback
 from agents.checkpoints import (
     FILES,
     CheckpointSet,
@@ -322,12 +324,13 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
         ckpt_cb = RolloutCheckpointCallback(
             out / "checkpoints", cfg.checkpoint_freq, cfg.keep_checkpoints, stop.install()
         )
+        flat_cb = StopWhenFlatCallback(eval_cb, cfg.criterion, stop=cfg.stop_when_flat)
         remaining = max(total - int(model.num_timesteps), 0)
         t0 = time.time()
         if remaining > 0:
             model.learn(
                 total_timesteps=remaining,
-                callback=CallbackList([ckpt_cb, eval_cb]),
+                callback=CallbackList([ckpt_cb, eval_cb, flat_cb]),
                 progress_bar=cfg.progress_bar,
                 reset_num_timesteps=ckpt is None,
                 tb_log_name=tb_log_name,
@@ -372,6 +375,10 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
         "model": str(out / "model.zip"),
         "vecnormalize": str(out / "vecnormalize.pkl") if normalize else None,
         "tensorboard": tb,
+        "learning_curve": {
+            **cfg.criterion.report(eval_cb.timesteps, [float(np.mean(r)) for r in eval_cb.results]),
+            "stopped_when_flat": flat_cb.stopped,
+        },
     }
     atomic_write_text(out / "config.json", json.dumps(summary, indent=2, default=str))
     summary["disk"] = disk_report(out, model, last)

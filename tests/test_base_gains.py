@@ -1,0 +1,155 @@
+"""A residual agent on a base at given gains (``--base-gains`` tuning report, ``--controller-kwargs``): the run's
+config.json holds them, a resume and ``load_agent`` rebuild the env with a controller at exactly those gains, and a
+bad file or JSON is refused with what was wrong and what is allowed."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import exo_gym  # noqa: F401
+from agents.base_gains import read_gains_file, resolve_base_gains
+from tests.training_helpers import ROOT, tiny_hyperparams
+
+N = 7
+
+
+def _gains() -> dict:
+    """Per-link K_B with separate force (translational) and moment rows, per-joint k_a: not the defaults."""
+    K = np.zeros((N, 6, 6))
+    for i in range(N):
+        K[i] = np.diag([40.0 + i] * 3 + [1.1 + 0.1 * i] * 3)
+    return {"xi": 30.0, "K_B": K.tolist(), "k_a": [0.2 + 0.05 * i for i in range(N)], "gamma": 12.0, "gamma_a": 9.0}
+
+
+def _report(tmp_path: Path, controller: str = "vdc-nal", gains: dict | None = None, name: str = "wearable") -> Path:
+    path = tmp_path / f"{name}.json"
+    point = {"controller": controller, "controller_kwargs": gains or _gains(), "rms_force_N": 3.2}
+    path.write_text(json.dumps({"study": "vdc-nal-split", "wearable_point": point}))
+    return path
+
+
+def _train(tmp_path: Path, *extra: str) -> tuple[int, Path]:
+    from agents.train_cli import main
+
+    out = tmp_path / "run"
+    argv = [
+        "--out",
+        str(out),
+        "--hyperparams",
+        tiny_hyperparams(tmp_path),
+        "--timesteps",
+        "120",
+        "--eval-freq",
+        "60",
+        "--eval-episodes",
+        "1",
+        "--checkpoint-freq",
+        "60",
+        "--episode-duration",
+        "0.3",
+        "--no-progress",
+        *extra,
+    ]
+    return main(argv), out
+
+
+def test_a_run_on_base_gains_saves_them_and_rebuilds_its_controller_with_them(tmp_path: Path) -> None:
+    from agents.config import TrainConfig
+    from agents.loading import load_agent
+
+    gains = _gains()
+    rc, out = _train(tmp_path, "--base-gains", str(_report(tmp_path)), "--controller-kwargs", '{"xi": 35.0}')
+    assert rc == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["num_timesteps"] == 120 and config["env_id"] == "ExoArmResidual-v1"
+    saved = config["config"]["env_kwargs"]
+    assert config["config"]["base"] == saved["controller"] == "vdc-nal"  # the report's controller
+    assert saved["controller_kwargs"] == {**gains, "xi": 35.0}  # --controller-kwargs replaces the file's xi
+
+    agent = load_agent(out)
+    env = gym.make(agent.env_id, **agent.env_kwargs).unwrapped
+    c = env.controller
+    np.testing.assert_array_equal(c.K_B, np.array(gains["K_B"]))
+    np.testing.assert_array_equal(c.k_a, np.array(gains["k_a"]))
+    assert env.controller_name == "vdc-nal"
+    default = gym.make(agent.env_id, controller="vdc-nal").unwrapped.controller
+    assert not np.allclose(default.K_B, c.K_B) and not np.allclose(default.k_a, c.k_a)  # the gains did change
+    env.close()
+
+    # a resume without the options keeps the run's gains; one with other gains is refused
+    common = {"out": str(out), "resume": True, "base": "vdc-nal", "timesteps": 180}
+    assert TrainConfig(**common).env_kwargs["controller_kwargs"] == saved["controller_kwargs"]
+    with pytest.raises(ValueError, match=r"--resume: the run in .* trains with controller_kwargs=.*cannot continue"):
+        TrainConfig(**common, env_kwargs={"controller_kwargs": {"xi": 20.0}})
+
+
+def test_an_older_tuning_report_gives_its_best_params_with_gamma_a_equal_to_gamma() -> None:
+    name, gains = read_gains_file(ROOT / "results" / "tuning" / "vdc-nal.json")
+    report = json.loads((ROOT / "results" / "tuning" / "vdc-nal.json").read_text())
+    assert name == report["target"] == "vdc-nal"
+    assert gains == {**report["best_params"], "gamma_a": report["best_params"]["gamma"]}
+
+
+def test_the_reports_controller_is_the_base_unless_base_says_otherwise(tmp_path: Path) -> None:
+    report = str(_report(tmp_path, "pd-gravity", {"xi": 20.0, "kp": 500.0, "zeta": 0.8}))
+    assert resolve_base_gains(None, None, report, "vdc-nal-robust").controller == "pd-gravity"
+    assert resolve_base_gains(None, '{"K_B": 2.0}', None, "vdc-nal-robust").controller == "vdc-nal-robust"
+    assert resolve_base_gains(None, None, None, "vdc-nal-robust") is None
+    with pytest.raises(ValueError, match="holds gains of pd-gravity, but --base is vdc-nal: give --base pd-gravity"):
+        resolve_base_gains("vdc-nal", None, report, "vdc-nal-robust")
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (None, r"--base-gains .*missing.json: cannot be read \(No such file"),
+        ("{not json", r"not valid JSON .*expected a tuning report \{\"wearable_point\""),
+        ("[1, 2]", r"a tuning report is a JSON object .* got list"),
+        ('{"study": "x"}', r"neither wearable_point nor target \+ best_params \(its keys: \['study'\]\)"),
+        ('{"wearable_point": {"controller": "vdc-nal"}}', r"wearable_point has no controller_kwargs"),
+        ('{"wearable_point": {"controller": "lqr", "controller_kwargs": {}}}', r"controller 'lqr' is not one of"),
+        ('{"target": "sac", "best_params": {"learning_rate": 0.001}}', r"controller 'sac' is not one of"),
+        (
+            '{"wearable_point": {"controller": "vdc-nal", "controller_kwargs": {"K_P": 1.0}}}',
+            r"controller_kwargs \['K_P'\]: not gains of vdc-nal; its gains are \('xi', 'K_B', 'k_a', 'gamma'",
+        ),
+        (
+            '{"wearable_point": {"controller": "vdc-nal", "controller_kwargs": {"k_a": [0.1, "x"]}}}',
+            r"controller_kwargs\['k_a'\] \(a gain of vdc-nal\) must be a finite real number",
+        ),
+    ],
+)
+def test_a_bad_gains_file_is_refused_saying_what_was_wrong(tmp_path: Path, content: str | None, message: str) -> None:
+    path = tmp_path / "missing.json"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(ValueError, match=message):
+        resolve_base_gains(None, None, str(path), "vdc-nal-robust")
+
+
+def test_bad_gains_on_the_command_line_exit_2_before_training(tmp_path: Path, capsys) -> None:
+    """A K_B of the wrong shape (the controller's check, on the env built once), JSON that is not an object, a
+    file and a --base that disagree: exit 2 with the reason, and no run is left behind."""
+    wrong_shape = _report(tmp_path, gains={"K_B": [[1.0, 2.0]]}, name="wrong_shape")
+    cases = [
+        (["--base-gains", str(wrong_shape)], r"refuses the gains \['K_B'\]: .*K_B"),
+        (["--controller-kwargs", "[1, 2]"], r"--controller-kwargs: must be a JSON object of gains"),
+        (["--controller-kwargs", "{'xi': 3}"], r"--controller-kwargs: not valid JSON"),
+        (["--base", "pd-gravity", "--base-gains", str(_report(tmp_path))], r"holds gains of vdc-nal, but --base"),
+        (["--base", "none", "--controller-kwargs", '{"xi": 3}'], r"--base none \(RL from scratch\) has no controller"),
+        (["--interaction-weight", "-1"], r"--interaction-weight must be >= 0"),
+    ]
+    for extra, message in cases:
+        try:
+            rc = _train(tmp_path, *extra)[0]
+        except SystemExit as exc:  # an argument error (argparse's p.error)
+            rc = exc.code
+        err = capsys.readouterr().err
+        assert rc == 2 and re.search(message, err), (extra, err)
+        assert not (tmp_path / "run").exists(), extra
