@@ -8,7 +8,9 @@ The library behind ``scripts/headline_residual.py`` (its ``--help`` text is ``DE
    evaluation (seeds EVAL_SEED … EVAL_SEED+EPISODES−1; the training seed only seeds the agents and their
    training episodes, which start from other seeds, see agents.training);
 3. writes OUT/results.json, OUT/learning_curves.png and prints the table.
-``--skip-train`` re-evaluates existing runs.
+``--skip-train`` re-evaluates existing runs. ``--base`` names the controller under the residual agent and
+``--base-gains``/``--controller-kwargs`` its gains (``agents.base_gains``); the base at those gains is a row of the
+table beside the agent (``results.json``: ``base_row``, ``base_gains``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from agents.algorithms import ALGOS
-from agents.config import env_id_of
+from agents.config import DEFAULT_BASE, env_id_of
+from controllers.registry import CONTROLLER_NAMES
 
 
 def agent_env(args: argparse.Namespace) -> str:
@@ -29,9 +32,14 @@ def agent_env(args: argparse.Namespace) -> str:
     return env_id_of("vdc-nal-robust", args.env[-2:])
 
 
-def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, float] | None = None) -> None:
-    """Evaluation return and position RMSE of the periodic evaluations, per run; ``reference``: VDC-NAL alone on
-    the same episodes (``agents.training.zero_residual_on_eval_episodes``)."""
+def learning_curves(
+    runs: dict[str, Path],
+    path: Path,
+    reference: dict[str, float] | None = None,
+    reference_label: str = "VDC-NAL alone (same episodes)",
+) -> None:
+    """Evaluation return and position RMSE of the periodic evaluations, per run; ``reference``: the base alone on
+    the same episodes (``agents.training.zero_residual_on_eval_episodes``), drawn as ``reference_label``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -50,8 +58,8 @@ def learning_curves(runs: dict[str, Path], path: Path, reference: dict[str, floa
             d = np.load(f)
             ax_p.plot(d["timesteps"], d["pos_rmse_mm"], marker="o", label=label)
     if reference is not None:
-        ax_r.axhline(reference["mean_return"], color="k", ls="--", lw=1, label="VDC-NAL alone (same episodes)")
-        ax_p.axhline(reference["pos_rmse_mm"], color="k", ls="--", lw=1, label="VDC-NAL alone (same episodes)")
+        ax_r.axhline(reference["mean_return"], color="k", ls="--", lw=1, label=reference_label)
+        ax_p.axhline(reference["pos_rmse_mm"], color="k", ls="--", lw=1, label=reference_label)
     ax_r.set_xlabel("environment steps (100 Hz)")
     ax_r.set_ylabel("return (reward incl. control cost)")
     ax_r.set_title("Periodic evaluation: return")
@@ -74,6 +82,7 @@ evaluation's held-out episodes and human. Writes OUT/results.json and OUT/learni
 OUT/runs/ and prints the table.
 
 example: exo-gym headline --timesteps 30000      (or python scripts/headline_residual.py; writes runs/headline_NNN)
+         exo-gym headline --seeds 0 1 2 3 4 --base-gains results/tuning/vdc-nal.json   # on the tuned gains
 """
 
 
@@ -87,6 +96,28 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("ExoArm-v1", "ExoArm-v0"),
         default="ExoArm-v1",
         help="the wearer the agents train on and every row runs on (v1 strapped in, v0 the paper's payload wearer)",
+    )
+    p.add_argument(
+        "--base",
+        choices=CONTROLLER_NAMES,
+        default=None,
+        metavar="CONTROLLER",
+        help=f"the controller under the residual agents, one of {', '.join(CONTROLLER_NAMES)} (None: the "
+        f"controller of --base-gains, else {DEFAULT_BASE})",
+    )
+    p.add_argument(
+        "--base-gains",
+        default=None,
+        metavar="FILE",
+        help="the base's gains from a tuning report (JSON: its wearable_point, or an older report's target and "
+        "best_params), also those of the base's row (None: the base's default gains)",
+    )
+    p.add_argument(
+        "--controller-kwargs",
+        default=None,
+        metavar="JSON",
+        help="the base's gains as a JSON object; its keys replace those of --base-gains (None: the gains of "
+        "--base-gains, else the default ones)",
     )
     p.add_argument("--timesteps", type=int, default=40000, help="training env steps of each agent")
     p.add_argument("--seed", type=int, default=0, help="training seed (models and training episodes)")
@@ -131,6 +162,50 @@ def _check_args(p: argparse.ArgumentParser, args: argparse.Namespace, runs: dict
             p.error(f"{run} exists and is not a training run (no {MARKER}): move it away or choose another --out")
 
 
+def resolve_base(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """``args.base`` (the controller under the agents) and ``args.base_kwargs`` (its gains, or None) from
+    ``--base``/``--base-gains``/``--controller-kwargs``, checked on the agents' env before anything runs."""
+    from agents.base_gains import check_gains_build, resolve_base_gains
+
+    try:
+        gains = resolve_base_gains(args.base, args.controller_kwargs, args.base_gains, DEFAULT_BASE)
+        if gains is not None:
+            check_gains_build(agent_env(args), gains, {"human": args.human, "episode_duration": 0.1})
+    except ValueError as exc:
+        p.error(str(exc))
+    args.base = gains.controller if gains is not None else (args.base or DEFAULT_BASE)
+    args.base_kwargs = None if gains is None else gains.kwargs
+    args.base_gains_record = None if gains is None else gains.record()
+
+
+def check_runs_base(p: argparse.ArgumentParser, args: argparse.Namespace, residual_runs: list[Path]) -> None:
+    """With ``--skip-train``: every residual run was trained on ``args.base`` at ``args.base_kwargs`` (its
+    config.json says so), else the table would set an agent beside a base it was not trained on."""
+    from agents.base_gains import _plain
+
+    for run in residual_runs:
+        try:
+            env_kwargs = json.loads((run / "config.json").read_text())["config"].get("env_kwargs") or {}
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # load_agent names an unreadable run
+        trained = (env_kwargs.get("controller", args.base), _plain(env_kwargs.get("controller_kwargs")))
+        if trained != (args.base, _plain(args.base_kwargs)):
+            p.error(
+                f"--skip-train: {run} was trained on {trained[0]} with controller_kwargs={trained[1]!r:.120}, not on "
+                f"--base {args.base} with {args.base_kwargs!r:.120}: give its base and gains, or retrain"
+            )
+
+
+def base_env_kwargs(args: argparse.Namespace) -> dict:
+    """The env kwargs of the residual agents: the wearer's human model and the base's gains."""
+    return {"human": args.human, **({} if args.base_kwargs is None else {"controller_kwargs": args.base_kwargs})}
+
+
+def base_row_label(args: argparse.Namespace) -> str:
+    """The label of the row of the base controller alone, at the agents' gains."""
+    return f"{args.base} (base{' gains' if args.base_kwargs is not None else ''})"
+
+
 def main(argv: list[str] | None = None) -> int:
     from exo_gym.experiments.commandline import resolve_out
 
@@ -140,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
         args.out = str(resolve_out(args.out, "headline"))
     except ValueError as exc:
         p.error(str(exc))
+    resolve_base(p, args)
     if args.seeds is not None:
         for name in ("timesteps", "episodes", "eval_freq"):
             if getattr(args, name) < 1:
@@ -153,6 +229,8 @@ def main(argv: list[str] | None = None) -> int:
         f"scratch-{args.algo}": out / "runs" / f"{args.algo}_scratch",
     }
     _check_args(p, args, runs)
+    if args.skip_train:
+        check_runs_base(p, args, [runs[f"residual-{args.algo}"]])
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     if not args.skip_train:
@@ -169,13 +247,13 @@ def main(argv: list[str] | None = None) -> int:
                 seed=args.seed,
                 out=str(run),
                 eval_freq=args.eval_freq,
-                env_kwargs={"human": args.human},
+                env_kwargs=base_env_kwargs(args) if base != "none" else {"human": args.human},
                 progress_bar=(i == 0 and not args.no_progress),
                 force=args.force,
                 numbered=False,
                 version=args.env[-2:],
             )
-            for i, (base, run) in enumerate(zip(("vdc-nal-robust", "none"), runs.values(), strict=True))
+            for i, (base, run) in enumerate(zip((args.base, "none"), runs.values(), strict=True))
         ]
         from agents.config import check_hyperparams_file
 
@@ -206,21 +284,41 @@ def main(argv: list[str] | None = None) -> int:
         human=args.human,
         progress=not args.no_progress,
     )
+    base_row = base_row_label(args)
+    results[base_row] = evaluate_controllers(
+        env_id=agent_env(args),
+        names=[args.base],
+        episodes=args.episodes,
+        seed=args.eval_seed,
+        human=args.human,
+        progress=False,
+        controller_kwargs=args.base_kwargs,
+    )[args.base]
     for label, run in runs.items():
         results[label] = evaluate_policy(load_agent(run), episodes=args.episodes, seed=args.eval_seed, human=args.human)
     base = results["vdc-nal"]["pos_rmse_mm_mean"]
     res = results[f"residual-{args.algo}"]["pos_rmse_mm_mean"]
+    own = results[base_row]["pos_rmse_mm_mean"]
     summary = {
         "config": vars(args),
         "train_wall_s": train_s,
         "total_wall_s": train_s + time.time() - t_eval,
         "residual_pos_rmse_change_pct": 100.0 * (res - base) / base,
+        "base_row": base_row,
+        "base_gains": args.base_gains_record,
+        "residual_vs_base_pos_rmse_change_pct": 100.0 * (res - own) / own,
         "results": results,
     }
     from agents.training import TrainConfig, zero_residual_on_eval_episodes
 
     reference = zero_residual_on_eval_episodes(
-        TrainConfig(seed=args.seed, eval_freq=args.eval_freq, env_kwargs={"human": args.human}, version=args.env[-2:])
+        TrainConfig(
+            base=args.base,
+            seed=args.seed,
+            eval_freq=args.eval_freq,
+            env_kwargs=base_env_kwargs(args),
+            version=args.env[-2:],
+        )
     )
     summary["periodic_eval_reference_vdc_nal"] = reference
     summary["periodic_eval_pos_rmse_mm"] = {}
@@ -233,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
                 "pos_rmse_mm": d["pos_rmse_mm"].tolist(),
             }
     write_json(str(out / "results.json"), summary)
-    learning_curves(runs, out / "learning_curves.png", reference)
+    learning_curves(runs, out / "learning_curves.png", reference, f"{base_row_label(args)} alone (same episodes)")
     print_table(results, title=f"Residual RL headline ({args.timesteps} steps each, {args.episodes} held-out episodes)")
     print(
         f"residual vs VDC-NAL position RMSE: {summary['residual_pos_rmse_change_pct']:+.1f} %  "

@@ -8,6 +8,11 @@ reference row, 100 (b_e − r_se) / b_e in %, b_e the reference's RMSE on the sa
 better (lower mean position RMSE) of the VDC-NAL rows without an unstable episode: paper gains (``vdc-nal``,
 ``vdc-nal-robust``) and tuned gains (every study in ``--tuned``). The bootstrap resamples seeds within each
 episode (runs × tasks = seeds × episodes).
+
+The agents train on ``--base`` at the gains of ``--base-gains``/``--controller-kwargs`` (``agents.headline.
+resolve_base``); that base at those gains is a row (``base_row``), and ``claim_vs_base`` is the improvement over it.
+The tuned rows are read from every tuning report in ``--tuned`` (``agents.base_gains.gains_of_report``: its
+wearable point, or an older report's best parameters).
 """
 
 from __future__ import annotations
@@ -43,8 +48,11 @@ def seed_runs(out: Path, algo: str, seeds: list[int], scratch: bool) -> dict[tup
 
 def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     """The classical controllers at their default gains and, where ``TUNING_DIR/<target>.json`` exists, tuned."""
+    import sys
+
+    from agents.base_gains import gains_of_report
+    from agents.headline import base_row_label
     from exo_gym.experiments.evaluation import evaluate_controllers
-    from exo_gym.experiments.tuning import controller_kwargs
 
     rows = evaluate_controllers(
         env_id=agent_env(args),
@@ -54,12 +62,27 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         human=args.human,
         progress=False,
     )
+    base_kwargs = getattr(args, "base_kwargs", None)
+    if base_kwargs is not None or args.base not in CLASSICAL:  # the agents' base at their gains
+        r = evaluate_controllers(
+            env_id=agent_env(args),
+            names=[args.base],
+            episodes=args.episodes,
+            seed=args.eval_seed,
+            human=args.human,
+            progress=False,
+            controller_kwargs=base_kwargs,
+        )[args.base]
+        rows[base_row_label(args)] = {**r, "tuned_gains": base_kwargs, "target": args.base}
     for f in sorted(Path(args.tuned).glob("*.json")):
-        report = json.loads(f.read_text())
-        target = report["target"]
+        try:
+            report = json.loads(f.read_text())
+            target, kw = gains_of_report(report, str(f))
+        except ValueError as exc:  # another kind of report (e.g. the residual agent's tuning): not a row
+            print(f"note: {f} is not a row of the table: {exc}", file=sys.stderr)
+            continue
         if target not in TUNED:
             continue
-        kw = controller_kwargs(target, report["best_params"])
         r = evaluate_controllers(
             env_id=agent_env(args),
             names=[target],
@@ -72,7 +95,7 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         r["tuned_gains"] = kw
         r["tuning_report"] = str(f)
         r["target"] = target
-        rows[f"{report['study']} (tuned)"] = r
+        rows[f"{report.get('study', f.stem)} (tuned)"] = r
     return rows
 
 
@@ -147,7 +170,7 @@ def profile_plot(rows: dict[str, dict[str, Any]], agents: dict[int, dict[str, An
 def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Train (unless --skip-train) one residual agent per seed in ``args.seeds`` (two at a time), evaluate every
     row on the held-out episodes and write OUT/results.json, OUT/performance_profile.png, OUT/learning_curves.png."""
-    from agents.headline import learning_curves
+    from agents.headline import base_env_kwargs, base_row_label, check_runs_base, learning_curves
     from agents.rundir import MARKER, holds_run
 
     out = Path(args.out)
@@ -159,6 +182,8 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             p.error(f"{run_dir} already holds a training run; pass --force to retrain or --skip-train to re-evaluate")
         if not args.skip_train and not holds_run(run_dir) and run_dir.is_dir() and any(run_dir.iterdir()):
             p.error(f"{run_dir} exists and is not a training run (no {MARKER}): move it away or choose another --out")
+    if args.skip_train:
+        check_runs_base(p, args, [d for (_, kind), d in runs.items() if kind == "residual"])
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     if not args.skip_train:
@@ -171,12 +196,12 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         configs = [
             TrainConfig(
                 algo=args.algo,
-                base="vdc-nal-robust" if kind == "residual" else "none",
+                base=args.base if kind == "residual" else "none",
                 timesteps=args.timesteps,
                 seed=s,
                 out=str(d),
                 eval_freq=args.eval_freq,
-                env_kwargs={"human": args.human},
+                env_kwargs=base_env_kwargs(args) if kind == "residual" else {"human": args.human},
                 progress_bar=False,
                 force=args.force,
                 numbered=False,
@@ -226,6 +251,9 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         "reference": reference,
         "reference_candidates": candidates,
         "claim": improvement[reference],
+        "base_row": base_row_label(args) if base_row_label(args) in rows else args.base,
+        "base_gains": getattr(args, "base_gains_record", None),
+        "claim_vs_base": improvement.get(base_row_label(args), improvement.get(args.base)),
         "improvement_vs": improvement,
         "residual_pos_rmse_mm": interval(pooled),
         "rows": rows,

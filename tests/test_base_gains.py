@@ -153,3 +153,86 @@ def test_bad_gains_on_the_command_line_exit_2_before_training(tmp_path: Path, ca
         err = capsys.readouterr().err
         assert rc == 2 and re.search(message, err), (extra, err)
         assert not (tmp_path / "run").exists(), extra
+
+
+def test_the_headline_sets_the_base_at_the_agents_gains_beside_the_agent(tmp_path: Path, capsys) -> None:
+    """--skip-train on agents trained on vdc-nal at a report's gains: the table has that base at those gains (not
+    the paper's: another RMSE), results.json names the row and the gains; other gains than the agents' are refused."""
+    from agents.config import TrainConfig
+    from agents.headline import main
+    from agents.training import train
+
+    report = _report(tmp_path)
+    gains = _gains()
+    hp = tiny_hyperparams(tmp_path)
+    out = tmp_path / "headline"
+    for base, kind, kw in (("vdc-nal", "residual", {"controller_kwargs": gains}), ("none", "scratch", {})):
+        train(
+            TrainConfig(
+                base=base,
+                out=str(out / "runs" / f"sac_{kind}"),
+                hyperparams=hp,
+                timesteps=120,
+                eval_freq=120,
+                eval_episodes=1,
+                env_kwargs={"episode_duration": 0.3, **kw},
+                progress_bar=False,
+                numbered=False,
+            )
+        )
+    argv = ["--skip-train", "--episodes", "1", "--out", str(out), "--no-progress"]
+    with pytest.raises(SystemExit):
+        main(argv)  # the agents' base is vdc-nal at the report's gains, not the default base
+    assert "sac_residual was trained on vdc-nal with controller_kwargs=" in capsys.readouterr().err
+    assert main([*argv, "--base-gains", str(report)]) == 0
+    data = json.loads((out / "results.json").read_text())
+    assert data["base_row"] == "vdc-nal (base gains)" and data["base_gains"]["controller_kwargs"] == gains
+    rows = data["results"]
+    assert rows["vdc-nal (base gains)"]["pos_rmse_mm_mean"] != rows["vdc-nal"]["pos_rmse_mm_mean"]
+    res = rows["residual-sac"]["pos_rmse_mm_mean"]
+    base = rows["vdc-nal (base gains)"]["pos_rmse_mm_mean"]
+    assert data["residual_vs_base_pos_rmse_change_pct"] == pytest.approx(100 * (res - base) / base)
+
+
+def test_the_seeds_headline_reads_both_report_layouts_and_claims_against_the_base(tmp_path: Path, capsys) -> None:
+    """--seeds on one agent trained at a report's gains: the rows hold the base at those gains, a tuned row of a
+    new-layout report (wearable point) and of an older one (best_params), a non-controller report is named and
+    skipped, and claim_vs_base is the improvement over the base row."""
+    import shutil
+
+    from agents.config import TrainConfig
+    from agents.headline import main
+    from agents.training import train
+
+    gains = _gains()
+    out = tmp_path / "headline"
+    train(
+        TrainConfig(
+            base="vdc-nal",
+            out=str(out / "runs" / "seed0" / "sac_residual"),
+            hyperparams=tiny_hyperparams(tmp_path),
+            timesteps=120,
+            eval_freq=120,
+            eval_episodes=1,
+            env_kwargs={"episode_duration": 0.3, "controller_kwargs": gains},
+            progress_bar=False,
+            numbered=False,
+        )
+    )
+    tuned = tmp_path / "tuned"
+    tuned.mkdir()
+    shutil.copy(ROOT / "results" / "tuning" / "pd-gravity.json", tuned / "pd-gravity.json")
+    _report(tuned, "vdc-nal-robust", {"K_B": 3.0, "k_a": 0.3}, name="robust-split")
+    (tuned / "residual-sac.json").write_text(json.dumps({"target": "residual-sac", "best_params": {"tau": 0.01}}))
+    argv = ["--skip-train", "--seeds", "0", "--no-scratch", "--episodes", "1", "--out", str(out), "--no-progress"]
+    assert main([*argv, "--tuned", str(tuned), "--base-gains", str(_report(tmp_path))]) == 0
+    assert f"note: {tuned / 'residual-sac.json'} is not a row of the table" in capsys.readouterr().err
+    data = json.loads((out / "results.json").read_text())
+    rows = data["rows"]
+    assert {"vdc-nal (base gains)", "pd-gravity (tuned)", "vdc-nal-split (tuned)"} <= set(rows)
+    assert rows["vdc-nal (base gains)"]["tuned_gains"] == gains
+    assert rows["vdc-nal-split (tuned)"]["tuned_gains"] == {"K_B": 3.0, "k_a": 0.3}
+    old = json.loads((tuned / "pd-gravity.json").read_text())["best_params"]
+    assert rows["pd-gravity (tuned)"]["tuned_gains"] == old
+    assert data["base_row"] == "vdc-nal (base gains)"
+    assert data["claim_vs_base"] == data["improvement_vs"]["vdc-nal (base gains)"]
