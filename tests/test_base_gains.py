@@ -87,6 +87,12 @@ def test_a_run_on_base_gains_saves_them_and_rebuilds_its_controller_with_them(tm
     assert TrainConfig(**common).env_kwargs["controller_kwargs"] == saved["controller_kwargs"]
     with pytest.raises(ValueError, match=r"--resume: the run in .* trains with controller_kwargs=.*cannot continue"):
         TrainConfig(**common, env_kwargs={"controller_kwargs": {"xi": 20.0}})
+    from agents.training import train
+
+    more = {"hyperparams": str(tmp_path / "hp.yml"), "eval_freq": 60, "eval_episodes": 1, "progress_bar": False}
+    resumed = train(TrainConfig(**common, **more))
+    assert resumed["resumed_from"] == 120 and resumed["num_timesteps"] == 180
+    assert resumed["config"]["env_kwargs"] == saved  # the same env: gains and episode length kept
 
 
 def test_an_older_tuning_report_gives_its_best_params_with_gamma_a_equal_to_gamma() -> None:
