@@ -66,8 +66,9 @@ def interaction_force_sq(s: StepQuantities) -> float:
     - The payload wearer (v0: no couplings counted): ‖f‖² of the person's force at the handle
       (``human_wrench[:3]``) of the step's last substep.
 
-    Typical values at the paper's gains with a zero residual: v1 ≈ 0.7 (Σ_c RMS² ≈ 72 N²), v0 ≈ 0.8; with the
-    position term's 10 ‖e_p‖ ≈ 0.05 per step, an interaction weight of ≈ 0.1 weighs both alike."""
+    Typical step means over a 10 s episode (ExoArmResidual-v1/-v0 at their default controller, zero residual,
+    seeds 0 and 1): v1 2.9–4.3 (Σ_c RMS² 290–430 N²), v0 0.40–0.53, against 0.03–0.07 of the position term
+    (10 ‖e_p‖): an interaction weight of ≈ 0.015 (v1) or ≈ 0.15 (v0) weighs the two alike."""
     rec = s.record
     total = 0.0
     if rec.interaction_substeps > 0:
