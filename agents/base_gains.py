@@ -42,7 +42,7 @@ class BaseGains:
         return {"controller": self.controller, "controller_kwargs": dict(self.kwargs), "sources": list(self.sources)}
 
 
-def _plain(value: Any) -> Any:
+def as_json(value: Any) -> Any:
     """``value`` as JSON would give it back (tuples and numpy arrays as lists), for comparing and saving."""
     return json.loads(json.dumps(value, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
 
@@ -148,7 +148,7 @@ def resolve_base_gains(
         check_controller_kwargs(controller, kwargs)
     except ValueError as exc:
         raise ValueError(f"{' + '.join(sources)}: {exc}") from None
-    return BaseGains(controller, _plain(kwargs), tuple(sources))
+    return BaseGains(controller, as_json(kwargs), tuple(sources))
 
 
 def check_gains_build(env_id: str, gains: BaseGains, env_kwargs: Mapping[str, Any] | None = None) -> None:

@@ -18,6 +18,7 @@ from typing import Any
 import yaml
 
 from agents.algorithms import ALGOS
+from agents.base_gains import as_json
 from agents.convergence import FLAT_EVALS, FLAT_PCT, FlatCriterion
 from exo_gym.control import CONTROLLER_NAMES, check_controller_kwargs
 
@@ -136,10 +137,6 @@ class TrainConfig:
         return FlatCriterion(self.flat_pct, self.flat_evals)
 
 
-def _as_json(value: Any) -> Any:
-    return json.loads(json.dumps(value, default=str))
-
-
 def resumed_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
     """A resume continues on the run's own env: the env kwargs in its config.json (e.g. the base's gains,
     ``controller_kwargs``, or a reward weight) that ``cfg`` does not give are the run's; one that ``cfg`` gives
@@ -151,10 +148,10 @@ def resumed_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         return cfg.env_kwargs  # no run yet (agents.training names an unreadable config.json)
     merged = dict(before)
     for key, value in cfg.env_kwargs.items():
-        if key in before and _as_json(value) != _as_json(before[key]):
+        if key in before and as_json(value) != as_json(before[key]):
             raise ValueError(
-                f"--resume: the run in {cfg.out} trains with {key}={_as_json(before[key])!r:.200}; it cannot continue "
-                f"with {key}={_as_json(value)!r:.200} (leave the option out to keep the run's, or start a new run)"
+                f"--resume: the run in {cfg.out} trains with {key}={as_json(before[key])!r:.200}; it cannot continue "
+                f"with {key}={as_json(value)!r:.200} (leave the option out to keep the run's, or start a new run)"
             )
         merged[key] = value
     return merged

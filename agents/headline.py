@@ -181,15 +181,15 @@ def resolve_base(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
 def check_runs_base(p: argparse.ArgumentParser, args: argparse.Namespace, residual_runs: list[Path]) -> None:
     """With ``--skip-train``: every residual run was trained on ``args.base`` at ``args.base_kwargs`` (its
     config.json says so), else the table would set an agent beside a base it was not trained on."""
-    from agents.base_gains import _plain
+    from agents.base_gains import as_json
 
     for run in residual_runs:
         try:
             env_kwargs = json.loads((run / "config.json").read_text())["config"].get("env_kwargs") or {}
         except (OSError, ValueError, KeyError, TypeError):
             continue  # load_agent names an unreadable run
-        trained = (env_kwargs.get("controller", args.base), _plain(env_kwargs.get("controller_kwargs")))
-        if trained != (args.base, _plain(args.base_kwargs)):
+        trained = (env_kwargs.get("controller", args.base), as_json(env_kwargs.get("controller_kwargs")))
+        if trained != (args.base, as_json(args.base_kwargs)):
             p.error(
                 f"--skip-train: {run} was trained on {trained[0]} with controller_kwargs={trained[1]!r:.120}, not on "
                 f"--base {args.base} with {args.base_kwargs!r:.120}: give its base and gains, or retrain"
