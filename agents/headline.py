@@ -24,6 +24,7 @@ import numpy as np
 
 from agents.algorithms import ALGOS
 from agents.config import DEFAULT_BASE, env_id_of
+from agents.convergence import FLAT_EVALS, FLAT_PCT
 from controllers.registry import CONTROLLER_NAMES
 
 
@@ -120,6 +121,26 @@ def build_parser() -> argparse.ArgumentParser:
         "--base-gains, else the default ones)",
     )
     p.add_argument("--timesteps", type=int, default=40000, help="training env steps of each agent")
+    p.add_argument(
+        "--interaction-weight",
+        type=float,
+        default=None,
+        help="every agent's reward weight of the interaction-force term (interaction_force_weight, >= 0; None: "
+        "the env's default, 0)",
+    )
+    p.add_argument(
+        "--stop-when-flat",
+        action="store_true",
+        help="each agent stops training once its learning curve is flat (--flat-pct, --flat-evals; at most "
+        "--timesteps)",
+    )
+    p.add_argument(
+        "--flat-pct",
+        type=float,
+        default=FLAT_PCT,
+        help="flat: the best periodic-evaluation mean return improved by less than this many %% over ...",
+    )
+    p.add_argument("--flat-evals", type=int, default=FLAT_EVALS, help="... the last this many evaluations")
     p.add_argument("--seed", type=int, default=0, help="training seed (models and training episodes)")
     p.add_argument("--episodes", type=int, default=6, help="held-out evaluation episodes per row")
     p.add_argument("--eval-seed", type=int, default=0, help="first held-out evaluation seed (the baseline's first)")
@@ -166,11 +187,18 @@ def resolve_base(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """``args.base`` (the controller under the agents) and ``args.base_kwargs`` (its gains, or None) from
     ``--base``/``--base-gains``/``--controller-kwargs``, checked on the agents' env before anything runs."""
     from agents.base_gains import check_gains_build, resolve_base_gains
+    from agents.convergence import FlatCriterion
 
     try:
         gains = resolve_base_gains(args.base, args.controller_kwargs, args.base_gains, DEFAULT_BASE)
         if gains is not None:
             check_gains_build(agent_env(args), gains, {"human": args.human, "episode_duration": 0.1})
+    except ValueError as exc:
+        p.error(str(exc))
+    if args.interaction_weight is not None and not args.interaction_weight >= 0:
+        p.error(f"--interaction-weight must be >= 0, got {args.interaction_weight}")
+    try:
+        FlatCriterion(args.flat_pct, args.flat_evals)
     except ValueError as exc:
         p.error(str(exc))
     args.base = gains.controller if gains is not None else (args.base or DEFAULT_BASE)
@@ -196,9 +224,21 @@ def check_runs_base(p: argparse.ArgumentParser, args: argparse.Namespace, residu
             )
 
 
+def agent_env_kwargs(args: argparse.Namespace) -> dict:
+    """The env kwargs of every agent: the wearer's human model and the reward's interaction weight."""
+    weight = getattr(args, "interaction_weight", None)
+    return {"human": args.human, **({} if weight is None else {"interaction_force_weight": weight})}
+
+
 def base_env_kwargs(args: argparse.Namespace) -> dict:
-    """The env kwargs of the residual agents: the wearer's human model and the base's gains."""
-    return {"human": args.human, **({} if args.base_kwargs is None else {"controller_kwargs": args.base_kwargs})}
+    """The env kwargs of the residual agents: ``agent_env_kwargs`` and the base's gains."""
+    gains = {} if args.base_kwargs is None else {"controller_kwargs": args.base_kwargs}
+    return {**agent_env_kwargs(args), **gains}
+
+
+def flat_options(args: argparse.Namespace) -> dict:
+    """The TrainConfig fields of the flattening criterion (``agents.convergence``) from the command line."""
+    return {"stop_when_flat": args.stop_when_flat, "flat_pct": args.flat_pct, "flat_evals": args.flat_evals}
 
 
 def base_row_label(args: argparse.Namespace) -> str:
@@ -247,8 +287,9 @@ def main(argv: list[str] | None = None) -> int:
                 seed=args.seed,
                 out=str(run),
                 eval_freq=args.eval_freq,
-                env_kwargs=base_env_kwargs(args) if base != "none" else {"human": args.human},
+                env_kwargs=base_env_kwargs(args) if base != "none" else agent_env_kwargs(args),
                 progress_bar=(i == 0 and not args.no_progress),
+                **flat_options(args),
                 force=args.force,
                 numbered=False,
                 version=args.env[-2:],

@@ -170,7 +170,14 @@ def profile_plot(rows: dict[str, dict[str, Any]], agents: dict[int, dict[str, An
 def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Train (unless --skip-train) one residual agent per seed in ``args.seeds`` (two at a time), evaluate every
     row on the held-out episodes and write OUT/results.json, OUT/performance_profile.png, OUT/learning_curves.png."""
-    from agents.headline import base_env_kwargs, base_row_label, check_runs_base, learning_curves
+    from agents.headline import (
+        agent_env_kwargs,
+        base_env_kwargs,
+        base_row_label,
+        check_runs_base,
+        flat_options,
+        learning_curves,
+    )
     from agents.rundir import MARKER, holds_run
 
     out = Path(args.out)
@@ -201,8 +208,9 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                 seed=s,
                 out=str(d),
                 eval_freq=args.eval_freq,
-                env_kwargs=base_env_kwargs(args) if kind == "residual" else {"human": args.human},
+                env_kwargs=base_env_kwargs(args) if kind == "residual" else agent_env_kwargs(args),
                 progress_bar=False,
+                **flat_options(args),
                 force=args.force,
                 numbered=False,
                 version=args.env[-2:],
@@ -227,11 +235,14 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     agents: dict[int, dict[str, Any]] = {}
     scratch: dict[int, dict[str, Any]] = {}
     train_s: dict[int, float] = {}
+    curves: dict[int, dict[str, Any]] = {}  # per seed: steps trained and the flattening criterion (agents.convergence)
     for (s, kind), d in runs.items():
         r = evaluate_policy(load_agent(d), episodes=args.episodes, seed=args.eval_seed, human=args.human)
         (agents if kind == "residual" else scratch)[s] = r
         if kind == "residual":
-            train_s[s] = float(json.loads((d / "config.json").read_text()).get("train_wall_s", float("nan")))
+            run_summary = json.loads((d / "config.json").read_text())
+            train_s[s] = float(run_summary.get("train_wall_s", float("nan")))
+            curves[s] = {"num_timesteps": run_summary.get("num_timesteps"), **(run_summary.get("learning_curve") or {})}
     candidates = reference_candidates(rows)
     reference = min(candidates, key=lambda k: rows[k]["pos_rmse_mm_mean"])
     improvement = {
@@ -246,6 +257,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         "config": {**vars(args), "seeds": list(args.seeds)},
         "timesteps_default": p.get_default("timesteps"),
         "train_wall_s_per_seed": train_s,
+        "learning_curve_per_seed": curves,
         "train_wall_s_this_run": wall if not args.skip_train else None,
         "eval_wall_s": time.time() - t_eval,
         "reference": reference,

@@ -242,3 +242,22 @@ def test_the_seeds_headline_reads_both_report_layouts_and_claims_against_the_bas
     assert rows["pd-gravity (tuned)"]["tuned_gains"] == old
     assert data["base_row"] == "vdc-nal (base gains)"
     assert data["claim_vs_base"] == data["improvement_vs"]["vdc-nal (base gains)"]
+    curve = data["learning_curve_per_seed"]["0"]
+    assert curve["num_timesteps"] == 120 and curve["evaluations"] == 1 and not curve["flat"]
+
+
+def test_the_headline_passes_gains_interaction_weight_and_flat_options_to_its_agents(tmp_path: Path, capsys) -> None:
+    from agents.headline import agent_env_kwargs, base_env_kwargs, build_parser, flat_options, main, resolve_base
+
+    p = build_parser()
+    argv = ["--base-gains", str(_report(tmp_path)), "--interaction-weight", "0.02", "--stop-when-flat"]
+    args = p.parse_args([*argv, "--flat-pct", "2", "--flat-evals", "4"])
+    resolve_base(p, args)
+    assert args.base == "vdc-nal"
+    assert base_env_kwargs(args) == {"human": "intent", "interaction_force_weight": 0.02, "controller_kwargs": _gains()}
+    assert agent_env_kwargs(args) == {"human": "intent", "interaction_force_weight": 0.02}  # the scratch agent's
+    assert flat_options(args) == {"stop_when_flat": True, "flat_pct": 2.0, "flat_evals": 4}
+    for bad, message in ((["--interaction-weight", "-1"], "must be >= 0"), (["--flat-evals", "0"], "flat_evals")):
+        with pytest.raises(SystemExit):
+            main([*bad, "--out", str(tmp_path / "h")])
+        assert message in capsys.readouterr().err
