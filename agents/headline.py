@@ -26,6 +26,7 @@ from agents.algorithms import ALGOS
 from agents.config import DEFAULT_BASE, env_id_of
 from agents.convergence import FLAT_EVALS, FLAT_PCT
 from controllers.registry import CONTROLLER_NAMES
+from exo_gym.experiments.statistics import improvement_pct
 
 
 def agent_env(args: argparse.Namespace) -> str:
@@ -155,8 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=None,
         help="several training seeds: one residual agent each (OUT/runs/seed<s>/), the improvement's IQM "
-        "with a 95%% stratified-bootstrap CI against the better of paper-gain and tuned VDC-NAL "
-        "(agents.headline_seeds); replaces --seed",
+        "with a 95%% CI of a two-level bootstrap (seeds and episodes) against the better of paper-gain and tuned "
+        "VDC-NAL (agents.headline_seeds); replaces --seed",
     )
     p.add_argument("--no-scratch", action="store_true", help="with --seeds: train no from-scratch agents")
     p.add_argument("--tuned", default="results/tuning", help="with --seeds: directory of the tuned gains (TARGET.json)")
@@ -344,10 +345,10 @@ def main(argv: list[str] | None = None) -> int:
         "config": vars(args),
         "train_wall_s": train_s,
         "total_wall_s": train_s + time.time() - t_eval,
-        "residual_pos_rmse_change_pct": 100.0 * (res - base) / base,
+        "residual_pos_rmse_improvement_pct": improvement_pct(res, base),
         "base_row": base_row,
         "base_gains": args.base_gains_record,
-        "residual_vs_base_pos_rmse_change_pct": 100.0 * (res - own) / own,
+        "residual_vs_base_pos_rmse_improvement_pct": improvement_pct(res, own),
         "results": results,
     }
     from agents.training import TrainConfig, zero_residual_on_eval_episodes
@@ -375,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
     learning_curves(runs, out / "learning_curves.png", reference, f"{base_row_label(args)} alone (same episodes)")
     print_table(results, title=f"Residual RL headline ({args.timesteps} steps each, {args.episodes} held-out episodes)")
     print(
-        f"residual vs VDC-NAL position RMSE: {summary['residual_pos_rmse_change_pct']:+.1f} %  "
+        f"residual's position RMSE improvement over VDC-NAL: {summary['residual_pos_rmse_improvement_pct']:+.1f} %  "
         f"(train {train_s / 60:.1f} min, total {summary['total_wall_s'] / 60:.1f} min)"
     )
     return 0

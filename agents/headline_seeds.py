@@ -1,7 +1,8 @@
 """The headline over N training seeds (``scripts/headline_residual.py --seeds 0 1 2 3 4``): residual agents, one
 per seed, against VDC-NAL at the paper's gains, the robust law, and the tuned classical baselines
 (``results/tuning/*.json``), on the same held-out episodes; the improvement's interquartile mean with a 95 %
-stratified-bootstrap confidence interval (``exo_gym.experiments.statistics``) and a performance profile.
+confidence interval of a two-level bootstrap over seeds and episodes (``exo_gym.experiments.statistics``) and a
+performance profile.
 
 Scores: for training seed s and held-out episode e, the position-RMSE improvement of the residual agent over the
 reference row, 100 (b_e − r_se) / b_e in %, b_e the reference's RMSE on the same episode. The reference is the
@@ -99,7 +100,7 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     return rows
 
 
-MAX_REFERENCE_SATURATION = 0.05
+MAX_REFERENCE_SATURATION = 0.01
 """A reference row may have a joint at its torque limit in at most this fraction of substeps."""
 
 
@@ -123,17 +124,20 @@ def per_episode(summary: dict[str, Any], key: str = "pos_rmse_mm") -> np.ndarray
 
 def improvement_scores(agents: dict[int, dict[str, Any]], ref: dict[str, Any], key: str) -> np.ndarray:
     """(seeds, episodes) improvement in % of each agent over ``ref`` on each episode (positive: lower error)."""
+    from exo_gym.experiments.statistics import improvement_pct
+
     b = per_episode(ref, key)
-    return np.array([100.0 * (b - per_episode(agents[s], key)) / b for s in sorted(agents)])
+    return np.array([improvement_pct(per_episode(agents[s], key), b) for s in sorted(agents)])
 
 
 def interval(scores: np.ndarray, seed: int = 0) -> dict[str, Any]:
-    from exo_gym.experiments.statistics import iqm, stratified_bootstrap_ci
+    from exo_gym.experiments.statistics import iqm, two_level_bootstrap_ci
 
-    est, lo, hi = stratified_bootstrap_ci(scores, iqm, reps=5000, confidence=0.95, seed=seed)
+    est, lo, hi = two_level_bootstrap_ci(scores, iqm, reps=5000, confidence=0.95, seed=seed)
     return {
         "iqm": est,
         "ci95": [lo, hi],
+        "bootstrap": "two-level: seeds and episodes resampled",
         "mean": float(np.mean(scores)),
         "per_seed_mean": np.mean(scores, axis=1).tolist(),
         "scores": scores.tolist(),
@@ -249,6 +253,11 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         k: {
             "pos": interval(improvement_scores(agents, rows[k], "pos_rmse_mm")),
             "ori": interval(improvement_scores(agents, rows[k], "ori_rmse_deg")),
+            **(
+                {"force": interval(improvement_scores(agents, rows[k], "rms_interaction_force"))}
+                if all("rms_interaction_force" in m for m in rows[k]["per_episode"])
+                else {}
+            ),
         }
         for k in rows
     }
@@ -262,6 +271,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         "eval_wall_s": time.time() - t_eval,
         "reference": reference,
         "reference_candidates": candidates,
+        "max_reference_saturation": MAX_REFERENCE_SATURATION,
         "claim": improvement[reference],
         "base_row": base_row_label(args) if base_row_label(args) in rows else args.base,
         "base_gains": getattr(args, "base_gains_record", None),

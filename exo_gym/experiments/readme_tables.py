@@ -145,6 +145,17 @@ def _ci(c: dict[str, Any], unit: str = " %") -> str:
     return f"{c['iqm']:+.1f}{unit} (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f}{unit})"
 
 
+def _residual_env(cfg: dict[str, Any]) -> str:
+    env = cfg.get("env") or "ExoArm-v0"
+    return env.replace("ExoArm-", "ExoArmResidual-")
+
+
+def _gains_source(data: dict[str, Any]) -> str:
+    g = data.get("base_gains") or {}
+    src = g.get("sources") if isinstance(g, dict) else None
+    return ", ".join(f"`{x}`" for x in src) if src else "the tuned base"
+
+
 def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     """The N-seed headline (agents/headline_seeds.py)."""
     cfg, ref = data["config"], data["reference"]
@@ -153,8 +164,10 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
     agents = data["agents"]
     walls = [w for w in data["train_wall_s_per_seed"].values() if w == w]
     pooled = data["residual_pos_rmse_mm"]
+    base = data.get("base_row") or "vdc-nal-robust"
     lines = [
-        f"{cfg['algo'].upper()} residual agents on ExoArmResidual-v0 (its default law, vdc-nal-robust, paper gains), "
+        f"{cfg['algo'].upper()} residual agents on {_residual_env(cfg)} (base `{base}`"
+        f", {'gains of ' + _gains_source(data) if data.get('base_gains') else 'paper gains'}), "
         f"{cfg['timesteps']} agent steps (100 Hz) each, training seeds {', '.join(map(str, seeds))}; "
         f"{cfg['episodes']} held-out episodes (seeds {cfg['eval_seed']}…), human `{cfg['human']}`; training "
         f"{sum(walls) / 60:.0f} min of process time in all (two at a time); from `{source}`.",
@@ -178,20 +191,28 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         + ". Substeps with a joint at its "
         f"torque limit: `{ref}` {100 * rows[ref]['saturation']:.1f} %, the residual agents "
         f"{100 * sum(a['saturation'] for a in agents.values()) / len(agents):.1f} % (mean over seeds). Wearable: no "
-        "unstable held-out episode (its RMSE would cover a shorter run) and a joint at its torque limit in at most 5 % "
+        "unstable held-out episode (its RMSE would cover a shorter run) and a joint at its torque limit in at most "
+        f"{100 * data.get('max_reference_saturation', 0.05):g} % "
         "of the substeps; the other tuned rows, which hold the torques at their limits most of the time, are in the "
         "table below with the agents' standing against them.",
         "",
-        "| against | its position RMSE (mm) | position improvement, IQM (95 % CI) | orientation improvement |",
-        "|---|---|---|---|",
+        "| against | its position RMSE (mm) | position improvement, IQM (95 % CI) | orientation improvement | "
+        "RMS interaction force improvement |",
+        "|---|---|---|---|---|",
     ]
     for k, v in data["improvement_vs"].items():
-        lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} |")
+        force = _ci(v["force"]) if "force" in v else "–"
+        lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} | {force} |")
     lines += [
         "",
         "Performance profile: `results/headline/performance_profile.png`; learning curves: "
-        "`results/headline/learning_curves.png`. Stratified bootstrap over seeds within each episode, "
-        "5000 replicates (`exo_gym/experiments/statistics.py`).",
+        "`results/headline/learning_curves.png`. "
+        + (
+            "Two-level bootstrap: seeds and episodes resampled"
+            if "bootstrap" in data["claim"]["pos"]
+            else "Stratified bootstrap over seeds within each episode"
+        )
+        + ", 5000 replicates (`exo_gym/experiments/statistics.py`).",
     ]
     return lines
 
@@ -313,7 +334,7 @@ def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> li
         "",
         *controller_table(data["results"]),
         "",
-        f"Residual agent vs VDC-NAL alone, position RMSE: **{data['residual_pos_rmse_change_pct']:+.1f} %**. "
+        f"Improvement of the residual agent over VDC-NAL alone, position RMSE: **{_improvement(data):+.1f} %**. "
         "Learning curves: `results/headline/learning_curves.png`.",
     ]
     ref, periodic = data.get("periodic_eval_reference_vdc_nal"), data.get("periodic_eval_pos_rmse_mm", {})
@@ -332,7 +353,7 @@ def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> li
         res = d["results"][f"residual-{d['config']['algo']}"]
         others.append(
             f"training seed {d['config']['seed']}: residual {_pm(res, 'pos_rmse_mm')} mm, "
-            f"{d['residual_pos_rmse_change_pct']:+.1f} % (`{path.parent.name}/results.json`)"
+            f"improvement {_improvement(d):+.1f} % (`{path.parent.name}/results.json`)"
         )
     if others:
         lines += ["", "The same run with other training seeds (same held-out episodes): " + "; ".join(others) + "."]
@@ -394,6 +415,14 @@ def _iv(c: dict[str, Any], spec: str = ".2f", unit: str = "") -> str:
     if c.get("iqm") is None:
         return "–"
     return f"{format(c['iqm'], spec)}{unit} [{format(c['ci95'][0], spec)}, {format(c['ci95'][1], spec)}]"
+
+
+def _improvement(d: dict[str, Any]) -> float:
+    """The single-seed headline's improvement in % (positive: the agent better); JSON saved before the one sign
+    convention holds the change (negative: better) instead."""
+    if "residual_pos_rmse_improvement_pct" in d:
+        return float(d["residual_pos_rmse_improvement_pct"])
+    return -float(d["residual_pos_rmse_change_pct"])
 
 
 def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
