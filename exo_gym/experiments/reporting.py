@@ -63,10 +63,25 @@ def controller_columns(results: dict[str, dict[str, Any]]) -> tuple[tuple[str, A
         )
     if names:
         extra.append(("person's RMS joint torque (N·m)", lambda r: _num(r.get("rms_human_torque"), ".2f")))
+    wearer = tuple(
+        (header, lambda r, k=key, f=fmt: _num(r.get(k), f) if f else _pct(r.get(k)))
+        for header, key, fmt in WEARER_COLUMNS
+        if all(r.get(key) is not None for r in results.values()) and (names or key != "rms_interaction_force")
+    )  # the payload wearer's one coupling is the handle: its column is there already
     if not names:
-        return CONTROLLER_COLUMNS
+        return CONTROLLER_COLUMNS[:6] + wearer + CONTROLLER_COLUMNS[6:]
     base = tuple(col for col in CONTROLLER_COLUMNS if col[0] != "RMS handle force (N)")
-    return base[:5] + tuple(extra) + base[5:]
+    return base[:5] + tuple(extra) + wearer + base[5:]
+
+
+WEARER_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("all couplings: RMS force (N)", "rms_interaction_force", ".1f"),
+    ("person at their cap", "human_at_cap", ""),
+    ("exo's mean power (W)", "mech_power_w", ".2f"),
+    ("handle RMS jerk (m/s³)", "rms_jerk", ".1f"),
+)
+"""(header, summary key, format; "" = a percentage) of the wearer's columns a table shows when every row has them
+(results saved before these metrics existed do not)."""
 
 
 def _num(x: Any, spec: str) -> str:
