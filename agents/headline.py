@@ -149,6 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_out(p, "headline", "results.json, plots, the training runs in OUT/runs/")
     p.add_argument("--skip-train", action="store_true", help="re-evaluate the agents already in OUT/runs/")
     p.add_argument("--force", action="store_true", help="retrain over agents already in OUT/runs/")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="with --seeds: continue the training runs already in OUT/runs/ to --timesteps (a killed headline "
+        "loses at most the steps since each run's last checkpoint), train the missing ones",
+    )
     p.add_argument("--eval-freq", type=int, default=5000, help="env steps between periodic evaluations")
     p.add_argument(
         "--seeds",
@@ -178,7 +184,7 @@ def _check_args(p: argparse.ArgumentParser, args: argparse.Namespace, runs: dict
     for run in runs.values():
         if args.skip_train and not (run / "model.zip").exists():
             p.error(f"--skip-train: {run} holds no trained agent; train first (without --skip-train)")
-        if not args.skip_train and holds_run(run) and not args.force:
+        if not args.skip_train and holds_run(run) and not (args.force or args.resume):
             p.error(f"{run} already holds a training run; pass --force to retrain or --skip-train to re-evaluate")
         if not args.skip_train and not holds_run(run) and run.is_dir() and any(run.iterdir()):
             p.error(f"{run} exists and is not a training run (no {MARKER}): move it away or choose another --out")
@@ -256,6 +262,8 @@ def main(argv: list[str] | None = None) -> int:
         args.out = str(resolve_out(args.out, "headline"))
     except ValueError as exc:
         p.error(str(exc))
+    if args.resume and (args.seeds is None or args.force or args.skip_train):
+        p.error("--resume continues a --seeds headline's training runs; it cannot go with --force or --skip-train")
     resolve_base(p, args)
     if args.seeds is not None:
         for name in ("timesteps", "episodes", "eval_freq"):

@@ -189,8 +189,11 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     for run_dir in runs.values():
         if args.skip_train and not (run_dir / "model.zip").exists():
             p.error(f"--skip-train: {run_dir} holds no trained agent; train first (without --skip-train)")
-        if not args.skip_train and holds_run(run_dir) and not args.force:
-            p.error(f"{run_dir} already holds a training run; pass --force to retrain or --skip-train to re-evaluate")
+        if not args.skip_train and holds_run(run_dir) and not (args.force or getattr(args, "resume", False)):
+            p.error(
+                f"{run_dir} already holds a training run; pass --resume to continue it to --timesteps, --force to "
+                "retrain or --skip-train to re-evaluate"
+            )
         if not args.skip_train and not holds_run(run_dir) and run_dir.is_dir() and any(run_dir.iterdir()):
             p.error(f"{run_dir} exists and is not a training run (no {MARKER}): move it away or choose another --out")
     if args.skip_train:
@@ -216,6 +219,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                 progress_bar=False,
                 **flat_options(args),
                 force=args.force,
+                resume=bool(getattr(args, "resume", False)) and holds_run(d),
                 numbered=False,
                 version=args.env[-2:],
             )

@@ -261,3 +261,33 @@ def test_the_headline_passes_gains_interaction_weight_and_flat_options_to_its_ag
         with pytest.raises(SystemExit):
             main([*bad, "--out", str(tmp_path / "h")])
         assert message in capsys.readouterr().err
+
+
+def test_the_headline_resume_option_is_checked_and_named(tmp_path: Path, capsys) -> None:
+    """--resume goes with --seeds only (not with --force or --skip-train), and a headline that finds a training run
+    in its way names --resume as a way on."""
+    from agents.config import TrainConfig
+    from agents.headline import main
+    from agents.training import train
+
+    out = tmp_path / "h"
+    for bad in (["--resume"], ["--resume", "--seeds", "0", "--force"], ["--resume", "--seeds", "0", "--skip-train"]):
+        with pytest.raises(SystemExit):
+            main([*bad, "--out", str(out), "--no-progress"])
+        assert "--resume continues a --seeds headline" in capsys.readouterr().err
+    train(
+        TrainConfig(
+            base="vdc-nal-robust",
+            out=str(out / "runs" / "seed0" / "sac_residual"),
+            hyperparams=tiny_hyperparams(tmp_path),
+            timesteps=60,
+            eval_freq=60,
+            eval_episodes=1,
+            env_kwargs={"episode_duration": 0.3},
+            progress_bar=False,
+            numbered=False,
+        )
+    )
+    with pytest.raises(SystemExit):
+        main(["--seeds", "0", "--no-scratch", "--out", str(out), "--no-progress"])
+    assert "pass --resume to continue it" in capsys.readouterr().err
