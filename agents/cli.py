@@ -31,7 +31,11 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "view": ("agents.commands", "view", "MuJoCo's viewer on a controller or a saved agent, or a headless MP4"),
     "soak": ("exo_gym.experiments.soak", "main", "the adaptation under a person who resists, many episodes"),
     "verify": ("exo_gym.experiments.verify_model", "main", "check that VDC models an MJCF arm (against mj_inverse)"),
-    "benchmark": ("exo_gym.experiments.benchmark", "main", "timings: controller step ÷ mj_step, env ÷ Pusher-v5"),
+    "benchmark": (
+        "agents.train_benchmark",
+        "main",
+        "timings: controller step ÷ mj_step, env ÷ Pusher-v5, training speed and time to improvement per algorithm",
+    ),
     "reproduce": ("exo_gym.experiments.reproduction", "main", "the paper's Sec. V in simulation (Fig. 3, the exo)"),
     "headline": ("agents.headline", "main", "residual RL vs VDC-NAL alone vs RL from scratch, the same budget"),
     "generalise": ("agents.commands", "generalise", "trained agents on people they were not trained with"),

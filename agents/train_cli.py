@@ -39,7 +39,7 @@ stops; --resume continues from the newest complete checkpoint. Exit status 2: ba
 (or the run is in use), 1: a file could not be written (e.g. a full disk).
 """
 
-ALGO_NAMES = ("sac", "td3", "ppo")
+ALGO_NAMES = ("sac", "td3", "ppo", "sac-lite", "sbx-sac", "sbx-crossq", "sbx-tqc")
 """``agents.algorithms.ALGOS``'s names (tested equal), so that the parser needs no torch."""
 BASES = (*CONTROLLER_NAMES, "none")
 """``agents.config.BASES`` (tested equal), from the controller registry, which imports no torch."""
@@ -51,7 +51,13 @@ def build_parser() -> argparse.ArgumentParser:
     from exo_gym.experiments.commandline import HelpFormatter
 
     p = argparse.ArgumentParser(description=DESCRIPTION, formatter_class=HelpFormatter)
-    p.add_argument("--algo", choices=ALGO_NAMES, default="sac", help="RL algorithm")
+    p.add_argument(
+        "--algo",
+        choices=ALGO_NAMES,
+        default="sac",
+        help="RL algorithm (agents/algorithms.py; sac-lite: SB3 SAC with fewer gradient steps per env step; "
+        "sbx-*: SBX, the JAX port, pip install 'exo-gym[fast]')",
+    )
     p.add_argument(
         "--env",
         choices=("ExoArm-v1", "ExoArm-v0"),

@@ -247,7 +247,7 @@ def _parse(line: list[str]):
         "handle-force": "exo_gym.experiments.handle_force",
         "headline": "agents.headline",
         "generalise": "exo_gym.experiments.generalisation",
-        "benchmark": "exo_gym.experiments.benchmark",
+        "benchmark": "agents.train_benchmark",
     }[name]
     import importlib
 

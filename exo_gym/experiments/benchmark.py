@@ -20,6 +20,10 @@ SubprocVecEnv scaling. Training (``bench_training``): short SB3 PPO and SAC runs
 ``ppo_pusher_steps_per_s``, ``sac_steps_per_s``, ``sac_pusher_steps_per_s``).
 
 Structure: one ``bench_*`` function per figure returning a dict; ``main(argv)`` collects them (``--only``).
+Another package adds its own benchmarks as ``Extension``s (``exo-gym benchmark`` runs ``agents.train_benchmark``,
+which adds ``algorithms``: training speed and time-to-improvement of every RL algorithm, under the JSON key
+``training``), so that this module imports nothing of ``agents``. ``--no-training`` skips every benchmark that
+trains an agent (``training`` and the slow extensions).
 """
 
 from __future__ import annotations
@@ -29,7 +33,8 @@ import json
 import statistics
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -307,6 +312,17 @@ BENCHMARKS: dict[str, Callable[..., dict]] = {
 }
 
 
+@dataclass(frozen=True)
+class Extension:
+    """A benchmark that another package adds to the command (``--only NAME``), without this module importing it."""
+
+    name: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]  # its options
+    run: Callable[[argparse.Namespace], dict]  # its figures, merged into the JSON
+    describe: Callable[[dict], list[str]]  # the table's lines of the merged results
+    slow: bool = True  # skipped by --no-training
+
+
 def _load_average() -> float | None:
     """The machine's 1-minute load average at the end of the run (the figures are noisy when it exceeds the cores)."""
     try:
@@ -317,7 +333,7 @@ def _load_average() -> float | None:
         return None
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(extensions: Sequence[Extension] = ()) -> argparse.ArgumentParser:
     from exo_gym.experiments.commandline import HelpFormatter
 
     parser = argparse.ArgumentParser(
@@ -334,12 +350,19 @@ def build_parser() -> argparse.ArgumentParser:
         default="nal",
         help="law of the fast/reference comparison",
     )
+    names = sorted([*BENCHMARKS, *(e.name for e in extensions)])
     parser.add_argument(
         "--only",
         nargs="*",
-        choices=sorted(BENCHMARKS),
+        choices=names,
         metavar="NAME",
-        help=f"run only these benchmarks, of {', '.join(sorted(BENCHMARKS))} (default: all)",
+        help=f"run only these benchmarks, of {', '.join(names)} (default: all)",
+    )
+    slow = ", ".join(["training", *(e.name for e in extensions if e.slow)])
+    parser.add_argument(
+        "--no-training",
+        action="store_true",
+        help=f"skip the benchmarks that train agents ({slow}): they take minutes",
     )
     parser.add_argument(
         "--out",
@@ -352,14 +375,16 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="envs on the Python reference path (compiled=False) instead of the compiled loop",
     )
+    for extension in extensions:
+        extension.add_arguments(parser)
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``exo-gym benchmark`` / ``scripts/benchmark.py``."""
+def main(argv: list[str] | None = None, extensions: Sequence[Extension] = ()) -> int:
+    """``exo-gym benchmark`` / ``scripts/benchmark.py`` (with ``extensions``: the benchmarks of other packages)."""
     from exo_gym.experiments.commandline import resolve_out
 
-    parser = build_parser()
+    parser = build_parser(extensions)
     args = parser.parse_args(argv)
     if args.steps < 1 or args.repeats < 1:
         parser.error(f"--steps and --repeats must be >= 1, got {args.steps} and {args.repeats}")
@@ -373,7 +398,12 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--out {args.out} exists and is not a directory")
 
     res: dict = {}
-    selected = args.only or list(BENCHMARKS)
+    selected = args.only or [*BENCHMARKS, *(e.name for e in extensions)]
+    if args.no_training:
+        trains = {"training", *(e.name for e in extensions if e.slow)}
+        if args.only and set(args.only) & trains:
+            parser.error(f"--no-training contradicts --only {' '.join(sorted(set(args.only) & trains))}")
+        selected = [name for name in selected if name not in trains]
     if "mj_step" in selected:
         res.update(bench_mj_step(steps=5 * args.steps, repeats=args.repeats))
     if "controller" in selected:
@@ -386,6 +416,9 @@ def main(argv: list[str] | None = None) -> int:
         )
     if "training" in selected:
         res.update(bench_training(python_path=args.python_path))
+    for extension in extensions:
+        if extension.name in selected:
+            res.update(extension.run(args))
     res["load_average_1min"] = _load_average()
     if "controller_step_us" in res and "mj_step_us" in res:
         res["controller_over_mj_step"] = res["controller_step_us"] / res["mj_step_us"]
@@ -439,4 +472,8 @@ def main(argv: list[str] | None = None) -> int:
     for key, label in labels.items():
         if res.get(key) is not None:
             print(f"  {label:<42s} {res[key]:10.3f}")
+    for extension in extensions:
+        if extension.name in selected:
+            for line in extension.describe(res):
+                print(line)
     return 0
