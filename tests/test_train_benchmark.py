@@ -67,6 +67,10 @@ def test_the_benchmark_command_reports_training_under_its_key(capsys) -> None:
     assert tti["reached"] == (tti["history"][-1]["J"] <= 0.95 * tti["J_base"])
     assert "<= 0.95 x J of vdc-nal alone on ExoArmResidual-v1" in t["criterion"]
     assert "mj_step_us" not in res  # --only: nothing else ran
+    from exo_gym.experiments.readme_tables import training_lines
+
+    row = training_lines(t)[-1]  # the README's row of the algorithm, from the same JSON
+    assert row.startswith(f"| sac | {speed['ExoArmResidual-v1']:.1f} | {t['over_pusher']['sac']:.2f} | 1.00 | ")
 
 
 def test_no_training_skips_it_and_bad_values_are_refused(capsys) -> None:

@@ -382,6 +382,34 @@ def benchmark_section(data: dict[str, Any], source: str, results_dir: Path) -> l
             f"Pusher-v5, SAC at {100 * data['sac_over_pusher']:.0f} % (default hyperparameters, one env, one "
             "torch thread).",
         ]
+    return lines + training_lines(data.get("training"))
+
+
+def training_lines(t: dict[str, Any] | None) -> list[str]:
+    """The RL algorithms' table (``exo-gym benchmark``'s ``algorithms``, the JSON key ``training``), if measured."""
+    if not t or not t.get("algorithms"):
+        return []
+    lines = [
+        "",
+        f"Training per algorithm (bundled hyperparameters, one env, one thread), load average "
+        f"{t['load_average_1min_start']:.1f} at its start; time to improvement: {t['criterion']}.",
+        "",
+        "| algorithm | steps/s on ExoArmResidual-v1 | ÷ Pusher-v5 | ÷ SB3 SAC | time to improvement (s, steps) |",
+        "|---|---|---|---|---|",
+    ]
+    for a in t["algorithms"]:
+        tti = t["time_to_improvement"][a]
+        if tti["reached"]:
+            reached = f"{tti['train_wall_s']:.0f} s, {tti['steps']}"
+        else:
+            best = tti["best_J_over_base"]
+            reached = f"not within {tti['trained_wall_s']:.0f} s, {tti['trained_steps']}"
+            reached += "" if best is None else f" (best J {best:.3f} × base)"
+        over_sac = t.get("over_sac", {}).get(a)
+        lines.append(
+            f"| {a} | {t['steps_per_s'][a]['ExoArmResidual-v1']:.1f} | {t['over_pusher'][a]:.2f} | "
+            f"{'' if over_sac is None else format(over_sac, '.2f')} | {reached} |"
+        )
     return lines
 
 
