@@ -20,7 +20,8 @@ torch / XLA thread), all in one process:
   episodes. **Criterion**: the first evaluation with J ≤ (1 − ``--improvement``) · J_base (default 5 % lower).
   Reported: the training wall time to it (``train_wall_s``: ``learn`` only, JAX compilation included, the
   evaluations excluded), the env steps, and the best J ratio seen; ``reached`` false when the budget
-  (``--improvement-budget-s`` of training wall time or ``--improvement-max-steps``) ran out first.
+  (``--improvement-budget-s`` of training wall time, checked at each evaluation, or
+  ``--improvement-max-steps``) ran out first.
 
 An algorithm whose library is missing (SBX without ``pip install 'exo-gym[fast]'``) is listed under ``skipped``
 with the reason. The figures are of one machine at one load: ``load_average_1min`` at the start and the end.
