@@ -247,7 +247,7 @@ def _parse(line: list[str]):
         "handle-force": "exo_gym.experiments.handle_force",
         "headline": "agents.headline",
         "generalise": "exo_gym.experiments.generalisation",
-        "benchmark": "exo_gym.experiments.benchmark",
+        "benchmark": "agents.train_benchmark",
         "fronts": "exo_gym.experiments.fronts",
         "wearable": "exo_gym.experiments.wearable",
         "sag": "exo_gym.experiments.sag",
