@@ -40,6 +40,13 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
 
 WEARERS = ("payload", "strapped")
 """v0: the wearer's arm as payload on the exo links + a force at the handle; v1: strapped in (exo_gym.strapped)."""
+STRAPPED_WEARERS = ("strapped", "myoarm")
+"""v1's ``human_options["wearer"]``: the torque-driven arm (exo_gym.strapped, the default) or MyoSuite's muscled arm
+(exo_gym.myoarm; needs the optional package myo-sim, and runs on the Python path)."""
+MYOARM_PYTHON_PATH = (
+    "the myoarm wearer (muscles, static optimisation each step) runs on the Python path; the compiled loop has no "
+    "twin of it"
+)
 
 
 def _accepts_action_torque(controller: Any) -> bool:
@@ -281,9 +288,22 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         self._stepper_for: Any = ()
         self.compiled_reason = "not reset yet" if compiled else "compiled=False"
         self._step_min_eig: float | None = None
+        self.wearer_model = None
+        """v1: ``"strapped"`` (the torque-driven arm) or ``"myoarm"`` (``human_options["wearer"]``); v0: None."""
+        if wearer == "strapped":
+            human_options = dict(human_options or {})
+            self.wearer_model = human_options.pop("wearer", "strapped")
+            if self.wearer_model not in STRAPPED_WEARERS:
+                raise ValueError(
+                    f"human option wearer must be one of {STRAPPED_WEARERS} in the v1 envs, got {self.wearer_model!r}"
+                )
         try:
-            if wearer == "strapped":
-                human_config: Any = StrappedConfig.from_options(human_options)
+            if self.wearer_model == "myoarm":
+                from exo_gym.myoarm.wearer import myoarm_config
+
+                human_config: Any = myoarm_config(human_options)
+            elif wearer == "strapped":
+                human_config = StrappedConfig.from_options(human_options)
             else:
                 human_config = HumanConfig(**(human_options or {}))
             TaskConfig(episode_duration=float(episode_duration), **(task_options or {}))  # checked before loading
@@ -307,7 +327,13 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         path = resolve_xml(xml_file)
         # the strapped wearer: the exo composed with the person's arm (exo_gym.strapped), adopted by
         # _initialize_simulation; the controllers and the task see the exo alone (controller_model)
-        self._strapped = compose_strapped(path) if wearer == "strapped" else None
+        self._myo_chain = None
+        if self.wearer_model == "myoarm":
+            from exo_gym.myoarm.compose import compose_myoarm
+
+            self._strapped, self._myo_chain = compose_myoarm(path)
+        else:
+            self._strapped = compose_strapped(path) if wearer == "strapped" else None
         MujocoEnv.__init__(
             self,
             path,
@@ -385,8 +411,14 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             tuple(int(x) for x in self._strapped.index.exo_sites) if self._strapped is not None else (self._site,)
         )
         self.task = PoseTrackingTask(self.controller_model, task_site, task_config, spec=self.arm, sampler=sampler)
-        if self._strapped is not None:
-            self.human: Any = StrappedWearer(self._strapped, human_config)
+        if self._myo_chain is not None:
+            from exo_gym.myoarm.wearer import MyoArmWearer
+
+            self.human: Any = MyoArmWearer(self._strapped, self._myo_chain, human_config)
+            self.human.plan_every = int(frame_skip)
+            self._handle_coupling = list(self._strapped.index.couplings).index(HANDLE_SITE)
+        elif self._strapped is not None:
+            self.human = StrappedWearer(self._strapped, human_config)
             self._handle_coupling = list(self._strapped.index.couplings).index(HANDLE_SITE)
         else:
             self.human = Human(self.model, human, human_config, spec=self.arm, sampler=sampler)
@@ -552,7 +584,10 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         handle coupling's wrench (``human_wrench``)."""
         d, w = self.data, self.human
         idx = w.index
-        d.ctrl[idx.human_actuators] = w.active_torque(rec.nsub, d.qpos[idx.human_qpos], d.qvel[idx.human_dof])
+        if self._myo_chain is not None:
+            w.drive(rec.nsub, d)  # the muscles' excitations (a static optimisation every agent step)
+        else:
+            d.ctrl[idx.human_actuators] = w.active_torque(rec.nsub, d.qpos[idx.human_qpos], d.qvel[idx.human_dof])
         wrenches = w.couple(d)
         rec.interaction = wrenches
         rec.interaction_sq = rec.interaction_sq + wrenches * wrenches
@@ -577,6 +612,9 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     def _setup_compiled(self) -> None:
         """(Re)build the compiled stepper when the low-level controller changed, and bind this episode's tables."""
         if not self._compiled_requested:
+            return
+        if self._myo_chain is not None:
+            self.compiled_reason = MYOARM_PYTHON_PATH
             return
         key = (self.low_level_controller, getattr(self.low_level_controller, "controller", None), self.data)
         if self._stepper_for != key:
@@ -713,7 +751,12 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             info["interaction_wrench"] = {c: rec.interaction[i].copy() for i, c in enumerate(names)}
             info["interaction_rms"] = {c: rms[i] for i, c in enumerate(names)}
             info["interaction_peak"] = {c: float(rec.interaction_peak[i]) for i, c in enumerate(names)}
-            info["human_torque"] = self.data.qfrc_actuator[self._strapped.index.human_dof].copy()
+            if self._myo_chain is not None:
+                info["human_torque"] = self.human.coordinate_torque(self.data)
+                info["muscle_activation"] = self.human.activation(self.data)
+                info["muscle_residual"] = self.human.last.residual.copy()
+            else:
+                info["human_torque"] = self.data.qfrc_actuator[self._strapped.index.human_dof].copy()
         return reward, info
 
     def reset_model(self) -> np.ndarray:

@@ -1,0 +1,370 @@
+"""The muscled wearer of ExoArm-v1 (``human_options={"wearer": "myoarm"}``; docs/design.md, "The muscled wearer
+(myoarm)"): MyoSuite's right arm (``exo_gym.myoarm.compose``) strapped into the exo at the same upper-arm cuff,
+forearm cuff and handle as the torque-driven wearer (``exo_gym.strapped``: the same couplings, drawn the same way,
+the same misalignment option), moved by its 63 muscles.
+
+Each agent step (every ``plan_every`` physics substeps) the person's motor control gives the joint torques they
+want in their seven coordinates (``MYO_COORDINATES``), the same law as the torque-driven wearer's
+(``exo_gym.strapped.motor``): an impedance toward the intended motion, the share σ of their arm's weight they hold,
+tremor and noise, or nothing (``relaxed``) or only the stretch-velocity resistance (``spastic``). Static
+optimisation (``exo_gym.myoarm.static_opt``) turns that torque into muscle activations, written as the muscles'
+excitation (``ctrl``); MuJoCo's activation dynamics (time constants 10 ms up, 40 ms down) lie in between.
+
+The intended motion: the intent's handle trajectory turned into the exo's joint motion by the exo's CLIK (as for
+the torque-driven wearer), then into the person's coordinates by the inverse kinematics of their own arm that keeps
+every coupling at rest (``myo_ik``): the person intends the motion the exo is asked to make, in their own joints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from exo_gym.human.intents import TaskLike, make_intent
+from exo_gym.human.params import HumanParams
+from exo_gym.myoarm.compose import MyoChain
+from exo_gym.myoarm.static_opt import Activations, moment_matrix, muscle_gain_bias, solve_activations
+from exo_gym.strapped.compose import StrappedModel
+from exo_gym.strapped.coupling import apply_couplings, rotation_log
+from exo_gym.strapped.motor import PASSIVE_INTENTS, MotorParams, disturbance_table, draw_motor
+from exo_gym.strapped.params import StrappedParams, draw_params
+from exo_gym.strapped.strap_in import HumanSites, place_human_sites
+from exo_gym.strapped.wearer import StrappedConfig, clik_table, hermite
+
+#: The exo-order motor vectors (``STIFFNESS_BASE``, tremor, noise, spastic gains: shoulder flexion, abduction,
+#: rotation, elbow, pronation, wrist flexion, deviation) in the coordinates' order: the plane of elevation takes
+#: the abduction entry (it swings the elevated arm across), the elevation the flexion entry (elevating in any
+#: plane), the rest match one to one.
+EXO_TO_MYO = np.array([1, 0, 2, 3, 4, 5, 6])
+#: StrappedConfig options the myoarm wearer does not use: MoBL's body (Holzbaur et al. 2005: a 50th-percentile
+#: man, 1.75 m) replaces the drawn de Leva segments and passive joints, its muscles' force replaces the strength.
+UNUSED_OPTIONS = (
+    "body_mass_range",
+    "segment_length_scale",
+    "passive_stiffness_range",
+    "passive_damping_range",
+    "wrist_passive_stiffness_range",
+    "wrist_passive_damping_range",
+    "strength_scale",
+)
+#: Inverse kinematics of the person's arm: damping of the least squares, iterations, the weight (m/rad) of the
+#: grip's orientation error against the sites' position errors.
+IK_DAMPING = 0.02
+#: Sample time (s) of the intended coordinates' table (cubic Hermite in between): the intended motions are quintic
+#: moves of 1–2 s, whose shape 50 ms samples resolve to < 0.1 % (the torque-driven wearer samples at ``IK_DT``).
+MYO_IK_DT = 0.05
+IK_ITERATIONS = 100
+IK_ROT_WEIGHT = 0.1
+
+
+def myoarm_config(options: Mapping[str, Any] | None) -> StrappedConfig:
+    """The myoarm wearer's options: those of the torque-driven wearer (``StrappedConfig.from_options``) but the
+    body and strength ranges, which MoBL's model fixes (a ValueError names them)."""
+    opts = dict(options or {})
+    unused = sorted(set(opts) & set(UNUSED_OPTIONS))
+    if unused:
+        raise ValueError(
+            f"human_options {unused} do not apply to the myoarm wearer (MyoSuite's arm has its own segments, passive "
+            "joints and muscle strength); drop them or use the torque-driven wearer ('wearer': 'strapped')"
+        )
+    return StrappedConfig.from_options(opts)
+
+
+def myo_ik(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    chain: MyoChain,
+    exo_sites: np.ndarray,
+    human_sites: np.ndarray,
+    q0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    orient_last: bool,
+    iterations: int = IK_ITERATIONS,
+    tol: float = 1e-6,
+) -> tuple[np.ndarray, float]:
+    """Damped least squares on the person's seven coordinates (the girdle's joints by their equalities) putting the
+    person's sites on the exo's (positions; with ``orient_last`` also the last pair's orientation, weighted by
+    ``IK_ROT_WEIGHT``), the exo at its current ``data.qpos``, until a step changes no coordinate by ``tol`` (rad).
+    Returns (coordinates, worst position gap in m); ``data.qpos`` of the person is left at them (kinematics
+    current)."""
+    q = np.clip(np.asarray(q0, dtype=float), lower, upper)
+    nc = len(exo_sites)
+    rows = 3 * nc + (3 if orient_last else 0)
+    J = np.zeros((rows, 7))
+    err = np.zeros(rows)
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    eye = IK_DAMPING**2 * np.eye(rows)
+    for _ in range(iterations):
+        data.qpos[chain.qpos] = chain.full(q)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        T = chain.map_matrix(q)
+        for c, (se, sh) in enumerate(zip(exo_sites, human_sites, strict=True)):
+            err[3 * c : 3 * c + 3] = data.site_xpos[se] - data.site_xpos[sh]
+            mujoco.mj_jacSite(model, data, jacp, jacr, int(sh))
+            J[3 * c : 3 * c + 3] = jacp[:, chain.dofs] @ T
+        if orient_last:
+            R_e = data.site_xmat[exo_sites[-1]].reshape(3, 3)
+            R_h = data.site_xmat[human_sites[-1]].reshape(3, 3)
+            err[3 * nc :] = IK_ROT_WEIGHT * rotation_log(R_e @ R_h.T)
+            J[3 * nc :] = IK_ROT_WEIGHT * (jacr[:, chain.dofs] @ T)
+        dq = J.T @ np.linalg.solve(J @ J.T + eye, err)
+        q = np.clip(q + dq, lower, upper)
+        if np.max(np.abs(dq)) < tol:  # settled (the sites need not meet: a misaligned arm leaves a gap)
+            break
+    data.qpos[chain.qpos] = chain.full(q)
+    mujoco.mj_kinematics(model, data)
+    gaps = data.site_xpos[exo_sites] - data.site_xpos[human_sites]
+    return q, float(np.max(np.linalg.norm(gaps, axis=1)))
+
+
+class MyoArmWearer:
+    """MyoSuite's arm strapped into the exo (see the module docstring): ``reset`` draws and straps them in,
+    ``drive(k, data)`` sets the muscles' excitations at substep k (a new static optimisation every ``plan_every``
+    substeps), ``couple`` applies the couplings. ``activation`` is the muscles' activation (MuJoCo's ``act``),
+    ``last`` the last static optimisation (its activations and torque residual)."""
+
+    mode = "strapped"
+    wearer = "myoarm"
+
+    def __init__(self, strapped: StrappedModel, chain: MyoChain, config: StrappedConfig) -> None:
+        self.strapped = strapped
+        self.model = strapped.model
+        self.index = strapped.index
+        self.chain = chain
+        self.config = config
+        m, idx = self.model, self.index
+        self._sites = HumanSites(m, idx)
+        self._scratch = mujoco.MjData(m)
+        self._root_pos = m.body_pos[chain.root_body].copy()
+        self._elbow_pos = m.body_pos[chain.elbow_body].copy()
+        d0 = mujoco.MjData(m)
+        mujoco.mj_kinematics(m, d0)
+        self._humerus_rot = d0.xmat[idx.human_bodies["upper_arm"]].reshape(3, 3).copy()
+        self._moving_root = int(m.body("human_clavicle_r").id)
+        self._act = m.actuator_actadr[chain.muscles]
+        passive = config.intent in PASSIVE_INTENTS
+        self.intent_model = None if passive else make_intent(config.intent, config.intent_options)
+        self.plan_every = 10
+        self.params = StrappedParams()
+        self.motor = MotorParams()
+        self.K = np.zeros((len(idx.couplings), 6))
+        self.D = np.zeros((len(idx.couplings), 6))
+        self.q_int = np.zeros((1, 7))
+        self.qd_int = np.zeros((1, 7))
+        self.dist = np.zeros((1, 7))
+        self.stiffness = np.zeros(7)
+        self.damping = np.zeros(7)
+        self.spastic_gain = np.zeros(7)
+        self.last = Activations(np.zeros(len(chain.muscles)), np.zeros(7), 0, True)
+        self.tau_desired = np.zeros(7)
+        self.lower, self.upper = m.jnt_range[idx.human_joints].T.copy()
+        self.exo_lower, self.exo_upper = m.jnt_range[idx.exo_qpos].T.copy()
+        self.strap_gap = 0.0
+
+    @property
+    def n_muscles(self) -> int:
+        """How many muscles the arm has (63)."""
+        return len(self.chain.muscles)
+
+    def muscle_names(self) -> list[str]:
+        """The muscles' names (MoBL's, without the composition prefix), in ``activation`` order."""
+        return [self.model.actuator(int(a)).name.removeprefix("human_") for a in self.chain.muscles]
+
+    def activation(self, data: mujoco.MjData) -> np.ndarray:
+        """(63,) the muscles' current activation (MuJoCo's ``act``), in [0, 1]."""
+        return data.act[self._act].copy()
+
+    def coordinate_torque(self, data: mujoco.MjData) -> np.ndarray:
+        """(7,) the muscles' torque on the person's coordinates (Tᵀ of their generalized force), N·m."""
+        q7 = data.qpos[self.index.human_qpos]
+        return self.chain.map_matrix(q7).T @ data.qfrc_actuator[self.chain.dofs]
+
+    # -- reset -------------------------------------------------------------------------------------------------
+    def reset(
+        self, rng: np.random.Generator, task: TaskLike, q0_exo: np.ndarray, data: mujoco.MjData, n_substeps: int
+    ) -> np.ndarray:
+        """Draw this episode's couplings, misalignment and motor control (the torque-driven wearer's draws, in its
+        order), strap the person in at the exo's start angles ``q0_exo`` (``data`` is left there, the muscles at
+        the activations of their first static optimisation) and tabulate the intended motion and the disturbance
+        at the ``n_substeps`` substeps. Returns the person's start coordinates (7,)."""
+        cfg, idx, m, ch = self.config, self.index, self.model, self.chain
+        p = draw_params(rng, idx, cfg.body)
+        m.body_pos[ch.root_body] = self._root_pos + p.shoulder_offset
+        m.body_pos[ch.elbow_body] = self._elbow_pos + self._humerus_rot.T @ (p.elbow_offset - p.shoulder_offset)
+        mujoco.mj_setConst(m, self._scratch)
+        intent_name, hp = cfg.intent, HumanParams(mode="strapped")
+        intent = None
+        if self.intent_model is not None:
+            intent = self.intent_model.choose(rng)
+            intent_name = intent.name
+            intent.draw(rng, hp)
+        motor = draw_motor(rng, cfg.motor, intent_name, p.sex)
+        motor.time_shift = hp.time_shift
+        self.stiffness = motor.stiffness[EXO_TO_MYO]
+        self.damping = motor.damping[EXO_TO_MYO]
+        self.spastic_gain = motor.spastic_gain[EXO_TO_MYO]
+        q_h0 = self._strap_in(q0_exo, data)
+        dt = float(m.opt.timestep)
+        t = np.arange(n_substeps) * dt
+        if intent is None:
+            self.q_int = np.repeat(q_h0[None, :], n_substeps, axis=0)
+            self.qd_int = np.zeros((n_substeps, 7))
+        else:
+            trajectory, delay = intent.motion(rng, task, q0_exo, hp)
+            self.q_int, self.qd_int = self._intended(trajectory, delay, q0_exo, q_h0, t, data)
+        self.dist = disturbance_table(
+            t,
+            motor.noise_freqs,
+            motor.noise_phases,
+            motor.noise_amps,
+            motor.tremor_amp,
+            motor.tremor_freq,
+            motor.tremor_phase,
+        )[:, EXO_TO_MYO]
+        self.params, self.motor = p, motor
+        self.K, self.D = p.rows(idx)
+        data.act[:] = 0.0
+        data.ctrl[ch.muscles] = 0.0
+        self.last = Activations(np.zeros(self.n_muscles), np.zeros(7), 0, True)
+        self.drive(0, data)  # the first static optimisation, at rest
+        data.act[self._act] = data.ctrl[ch.muscles]  # the person already holds the posture when strapped in
+        mujoco.mj_forward(m, data)
+        return q_h0
+
+    def _start_guess(self, data: mujoco.MjData, q_exo: np.ndarray) -> np.ndarray:
+        """The coordinates of the exo's posture, roughly: the humerus along the exo's upper arm, the distal joints
+        the exo's (pro/supination about the neutral palm-to-body angle)."""
+        idx = self.index
+        up = data.site_xpos[idx.exo_sites[0]] - data.xanchor[0]  # shoulder centre → upper-arm cuff
+        u = up / max(np.linalg.norm(up), 1e-9)
+        q = self.chain.neutral.copy()
+        q[1] = np.arccos(np.clip(-u[2], -1.0, 1.0))
+        q[0] = np.arctan2(u[0], -u[1]) if q[1] > 0.2 else np.pi / 4
+        n = len(q_exo)
+        for c, e in ((3, 3), (4, 4), (5, 5), (6, 6)):
+            if e < n:
+                q[c] += q_exo[e]
+        return np.clip(q, self.lower, self.upper)
+
+    def _strap_in(self, q_exo: np.ndarray, data: mujoco.MjData) -> np.ndarray:
+        m, idx = self.model, self.index
+        q_exo = np.asarray(q_exo, dtype=float)
+        if q_exo.shape != (idx.n_exo,):
+            raise ValueError(f"q_exo must have shape ({idx.n_exo},), got {q_exo.shape}")
+        self._sites.restore(m, idx)
+        data.qpos[idx.exo_qpos] = q_exo
+        data.qvel[:] = 0.0
+        mujoco.mj_kinematics(m, data)
+        guess = self._start_guess(data, q_exo)
+        q_h, self.strap_gap = myo_ik(
+            m, data, self.chain, idx.exo_sites, idx.human_sites, guess, self.lower, self.upper, orient_last=False
+        )
+        place_human_sites(m, data, idx)
+        mujoco.mj_forward(m, data)
+        return q_h
+
+    def _intended(
+        self,
+        traj: Any,
+        delay: float,
+        q0_exo: np.ndarray,
+        q_h0: np.ndarray,
+        t: np.ndarray,
+        data: mujoco.MjData,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        idx, s = self.index, self._scratch
+        duration = float(t[-1]) if len(t) else 0.0
+        rows = np.arange(int(np.ceil((duration + abs(delay)) / MYO_IK_DT)) + 2) * MYO_IK_DT - max(delay, 0.0)
+        site = int(idx.exo_sites[list(idx.couplings).index("handle")])
+        s.qpos[:] = data.qpos
+        q_exo = clik_table(
+            self.model, s, idx.exo_qpos, idx.exo_dof, site, traj, rows, q0_exo, self.exo_lower, self.exo_upper
+        )
+        q_rows = np.empty((len(rows), 7))
+        q = q_h0.copy()
+        for r, qe in enumerate(q_exo):
+            s.qpos[idx.exo_qpos] = qe
+            q, _ = myo_ik(
+                self.model,
+                s,
+                self.chain,
+                idx.exo_sites,
+                idx.human_sites,
+                q,
+                self.lower,
+                self.upper,
+                orient_last=True,
+                iterations=10,
+                tol=1e-4,
+            )
+            q_rows[r] = q
+        return hermite(rows + delay, q_rows, t)
+
+    # -- every substep ---------------------------------------------------------------------------------------
+    def desired_torque(self, k: int, data: mujoco.MjData) -> np.ndarray:
+        """The person's wanted torque on their coordinates at substep k (before the muscles): the impedance toward
+        the intended motion (the plane of elevation's stiffness × sin² of the elevation: the swing it measures
+        shrinks with the elevation to nothing for the hanging arm), tremor and noise, the stretch-velocity
+        resistance of a spastic arm, and the share σ of their arm's weight."""
+        idx, m = self.index, self.model
+        q = data.qpos[idx.human_qpos]
+        qd = data.qvel[idx.human_dof]
+        k = min(k, len(self.q_int) - 1)
+        shape = np.ones(7)
+        shape[0] = np.sin(q[1]) ** 2
+        tau = shape * (self.stiffness * (self.q_int[k] - q) + self.damping * (self.qd_int[k] - qd)) + self.dist[k]
+        over = np.abs(qd) - self.motor.spastic_threshold
+        tau -= np.where(over > 0.0, self.spastic_gain * over * np.sign(qd), 0.0)
+        sigma = self.motor.gravity_support
+        if sigma > 0.0:
+            jac = np.zeros((3, m.nv))
+            mujoco.mj_jacSubtreeCom(m, data, jac, self._moving_root)
+            weight = m.body_subtreemass[self._moving_root] * m.opt.gravity
+            # the generalized gravity force is Jᵀ(M g); holding it takes its negative
+            tau -= sigma * (self.chain.map_matrix(q).T @ (jac[:, self.chain.dofs].T @ weight))
+        return tau
+
+    def drive(self, k: int, data: mujoco.MjData) -> None:
+        """Set the muscles' excitations at substep k: every ``plan_every`` substeps a static optimisation of the
+        desired torque (``desired_torque``) at the current state (kinematics current), held in between. A
+        voluntary intent cancels the muscles' own passive forces too (the person knows their arm, as they hold
+        its weight); a relaxed arm has no excitation at all."""
+        if k % self.plan_every:
+            return
+        ch, m = self.chain, self.model
+        if self.config.intent == "relaxed":
+            data.ctrl[ch.muscles] = 0.0
+            return
+        tau = self.desired_torque(k, data)
+        q7 = data.qpos[self.index.human_qpos]
+        R = self.chain.map_matrix(q7).T @ moment_matrix(m, data, ch.muscles, ch.dofs).T  # (7, m)
+        gain, bias = muscle_gain_bias(m, data, ch.muscles)
+        b = tau - R @ bias if self.intent_model is not None else tau
+        self.last = solve_activations(R * gain, b, start=self.last.a)
+        self.tau_desired = tau
+        data.ctrl[ch.muscles] = self.last.a
+
+    def couple(self, data: mujoco.MjData) -> np.ndarray:
+        """Add every coupling's wrench to ``data.qfrc_applied`` (zeroed by the caller) and return them (nc, 6)."""
+        return apply_couplings(self.model, data, self.index, self.K, self.D)
+
+    def summary(self) -> dict[str, Any]:
+        """The drawn person in a few numbers (``info["human"]`` of reset)."""
+        p, mp = self.params, self.motor
+        return {
+            "wearer": "myoarm",
+            "intent": mp.intent,
+            "time_shift_s": mp.time_shift,
+            "muscles": self.n_muscles,
+            "arm_mass_kg": float(self.model.body_subtreemass[self._moving_root]),
+            "shoulder_misalignment_mm": 1e3 * float(np.linalg.norm(p.shoulder_offset)),
+            "elbow_misalignment_mm": 1e3 * float(np.linalg.norm(p.elbow_offset)),
+            "strap_gap_mm": 1e3 * self.strap_gap,
+            "gravity_support": mp.gravity_support,
+            "couplings": list(self.index.couplings),
+        }
