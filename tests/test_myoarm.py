@@ -1,0 +1,140 @@
+"""The muscled wearer (human_options={"wearer": "myoarm"}): MyoSuite's arm composed with the exo, strapped in, its
+muscles driven by static optimisation. Skipped without the optional package myo-sim (pip install -e ".[myo]")."""
+
+import copy
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+
+pytest.importorskip("myo_sim")
+
+import exo_gym  # noqa: E402,F401
+from exo_gym.envs.exo_arm_v0 import MYOARM_PYTHON_PATH  # noqa: E402
+from exo_gym.model import _equality_problems  # noqa: E402
+from exo_gym.myoarm.compose import MYO_COORDINATES, compose_myoarm  # noqa: E402
+from exo_gym.myoarm.static_opt import moment_matrix, muscle_gain_bias  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def composed():
+    return compose_myoarm("exo_arm.xml")
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = gym.make("ExoArm-v1", human_options={"wearer": "myoarm", "intent": "follow", "gravity_support": (1.0, 1.0)})
+    yield e
+    e.close()
+
+
+def test_composition_keeps_the_exo_first_and_the_muscles(composed):
+    sm, chain = composed
+    m, idx = sm.model, sm.index
+    assert list(idx.exo_qpos) == list(range(7)) and list(idx.exo_actuators) == list(range(7))
+    assert len(chain.muscles) == 63 and m.nu == 7 + 63
+    assert m.neq == 11  # MyoSuite's shoulder-girdle rhythm, kept
+    assert [m.joint(int(j)).name for j in idx.human_joints] == list(MYO_COORDINATES)
+    assert m.nq == 7 + 18  # the fingers rigid: 20 joints gone
+    # no contact can happen: every geom is non-colliding and there is no explicit pair
+    assert m.npair == 0 and not np.any((m.geom_contype != 0) | (m.geom_conaffinity != 0))
+    # the exo's model check refuses equality constraints on the exo's own joints; the person's are not the exo's
+    assert _equality_problems(m, list(idx.exo_link_bodies)) == []
+
+
+def test_chain_satisfies_the_equalities_and_its_map_is_the_derivative(composed):
+    sm, chain = composed
+    m = sm.model
+    d = mujoco.MjData(m)
+    q7 = chain.neutral + np.array([0.7, 0.9, 0.3, 1.1, -0.2, 0.2, 0.1])
+    d.qpos[chain.qpos] = chain.full(q7)
+    mujoco.mj_forward(m, d)
+    eq_rows = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+    assert eq_rows.sum() == 11
+    np.testing.assert_allclose(d.efc_pos[eq_rows], 0.0, atol=1e-12)
+    h = 1e-6
+    T = chain.map_matrix(q7)
+    num = np.stack([(chain.full(q7 + h * e) - chain.full(q7 - h * e)) / (2 * h) for e in np.eye(7)], axis=1)
+    np.testing.assert_allclose(T, num, atol=1e-8)
+
+
+def test_muscle_force_is_affine_in_activation_as_mujoco_computes_it(composed):
+    sm, chain = composed
+    m = sm.model
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    q7 = chain.neutral + np.array([0.5, 0.6, 0.1, 0.8, 0.1, 0.0, 0.0])
+    d.qpos[chain.qpos] = chain.full(q7)
+    d.qvel[chain.dofs] = chain.map_matrix(q7) @ rng.normal(0.0, 0.5, 7)
+    d.act[:] = rng.uniform(0.0, 1.0, m.na)
+    mujoco.mj_forward(m, d)
+    g, p = muscle_gain_bias(m, d, chain.muscles)
+    a = d.act[m.actuator_actadr[chain.muscles]]
+    np.testing.assert_allclose(g * a + p, d.actuator_force[chain.muscles], rtol=1e-12, atol=1e-9)
+    # the coordinates' torque: Tᵀ of the generalized force = Tᵀ Mᵀ f
+    R = chain.map_matrix(q7).T @ moment_matrix(m, d, chain.muscles, chain.dofs).T
+    tau = chain.map_matrix(q7).T @ d.qfrc_actuator[chain.dofs]
+    np.testing.assert_allclose(R @ d.actuator_force[chain.muscles], tau, atol=1e-9)
+
+
+def test_reset_straps_in_at_rest_and_the_activations_make_the_wanted_torque(env):
+    obs, info = env.reset(seed=3)
+    u = env.unwrapped
+    w, d, idx = u.human, u.data, u.human.index
+    assert info["human"]["wearer"] == "myoarm" and info["human"]["muscles"] == 63
+    # every coupling at rest: the person's sites on the exo's
+    np.testing.assert_allclose(d.site_xpos[idx.human_sites], d.site_xpos[idx.exo_sites], atol=1e-9)
+    # the first static optimisation: R (g a + p) = τ_desired (a voluntary intent cancels the passive force)
+    a = w.last.a
+    assert np.all((a >= 0.0) & (a <= 1.0))
+    q7 = d.qpos[idx.human_qpos]
+    R = w.chain.map_matrix(q7).T @ moment_matrix(u.model, d, w.chain.muscles, w.chain.dofs).T
+    g, p = muscle_gain_bias(u.model, d, w.chain.muscles)
+    np.testing.assert_allclose(R @ (g * a + p), w.tau_desired, atol=1e-4)
+    assert np.max(np.abs(w.tau_desired)) > 1.0  # σ = 1: the arm's weight is held, a real torque
+
+
+def test_steps_report_activations_and_stay_stable(env):
+    env.reset(seed=4)
+    u = env.unwrapped
+    assert not u.compiled and u.compiled_reason == MYOARM_PYTHON_PATH
+    for _ in range(30):
+        obs, _, term, trunc, info = env.step(np.zeros(7))
+        assert not term
+    act = info["muscle_activation"]
+    assert act.shape == (63,) and np.all((act >= 0.0) & (act <= 1.0)) and act.sum() > 0.1
+    assert info["muscle_residual"].shape == (7,) and info["human_torque"].shape == (7,)
+    assert set(info["interaction_wrench"]) == {"upper_arm_cuff", "forearm_cuff", "handle"}
+    assert np.all(np.isfinite(obs))
+
+
+def test_same_seed_same_episode(env):
+    def run():
+        env.reset(seed=11)
+        return np.concatenate([env.step(np.full(7, 0.1))[0] for _ in range(5)])
+
+    np.testing.assert_array_equal(run(), run())
+
+
+def test_deepcopy_steps_on_identically(env):
+    env.reset(seed=5)
+    for _ in range(3):
+        env.step(np.zeros(7))
+    twin = copy.deepcopy(env.unwrapped)
+    a = [env.unwrapped.step(np.full(7, 0.05))[0] for _ in range(3)]
+    b = [twin.step(np.full(7, 0.05))[0] for _ in range(3)]
+    np.testing.assert_array_equal(np.array(a), np.array(b))
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"wearer": "muscles"}, "wearer must be one of \\('strapped', 'myoarm'\\)"),
+        ({"wearer": "myoarm", "body_mass_range": (60, 70)}, "do not apply to the myoarm wearer"),
+        ({"wearer": "myoarm", "intent": "dance"}, "intent must be one of"),
+    ],
+)
+def test_bad_options_are_clear_errors(options, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make("ExoArm-v1", human_options=options)
