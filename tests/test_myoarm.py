@@ -138,3 +138,13 @@ def test_deepcopy_steps_on_identically(env):
 def test_bad_options_are_clear_errors(options, match):
     with pytest.raises(ValueError, match=match):
         gym.make("ExoArm-v1", human_options=options)
+
+
+def test_rollout_records_the_effort(env):
+    from exo_gym.experiments.rollout import run_episode
+
+    log = run_episode(env, lambda obs: np.zeros(7), seed=2, max_steps=5)
+    assert log.muscle_activation.shape == (5, 63)
+    m = log.metrics()
+    assert m["summed_activation"] == pytest.approx(float(np.mean(log.muscle_activation.sum(axis=1))))
+    assert 0.0 < m["rms_activation"] <= 1.0

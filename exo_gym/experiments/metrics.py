@@ -1,6 +1,7 @@
 """Per-episode records and the metrics computed from them (position/orientation RMSE, torques, handle force,
 λ_min(L̂), saturation; with the strapped wearer every coupling's RMS force and moment over the substeps, its peak
-force, and the person's RMS joint torque), and their summary over episodes."""
+force, and the person's RMS joint torque; with the muscled wearer its summed and RMS muscle activation), and their
+summary over episodes."""
 
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ class EpisodeLog:
     interaction_ms: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))  # (T, nc, 6) mean squares
     interaction_peak: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (T, nc) N, per step
     human_torque: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))  # (T, 7) the person's joint torques
+    muscle_activation: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (T, muscles), the myoarm wearer
 
     def metrics(self) -> dict[str, float]:
         """Scalar metrics of this episode."""
@@ -73,7 +75,23 @@ class EpisodeLog:
                 out[f"rms_moment_{name}"] = float(np.sqrt(np.mean(np.sum(ms[:, 3:], axis=1))))
                 out[f"peak_force_{name}"] = float(np.max(self.interaction_peak[:, c]))
             out["rms_human_torque"] = float(np.sqrt(np.mean(np.sum(self.human_torque**2, axis=1))))
+        out.update(effort_metrics(self.muscle_activation))
         return out
+
+
+def effort_metrics(activation: np.ndarray) -> dict[str, float]:
+    """The muscled wearer's effort from its activations (T, muscles) at the agent steps (none without muscles):
+    ``summed_activation`` the mean over the steps of Σᵢ aᵢ (in "muscles fully on"), ``peak_summed_activation`` its
+    largest step, ``rms_activation`` the RMS of every muscle's activation over the steps and the muscles."""
+    a = np.asarray(activation, dtype=float)
+    if a.ndim != 2 or not a.size:
+        return {}
+    summed = a.sum(axis=1)
+    return {
+        "summed_activation": float(np.mean(summed)),
+        "peak_summed_activation": float(np.max(summed)),
+        "rms_activation": float(np.sqrt(np.mean(a**2))),
+    }
 
 
 def rms(x: np.ndarray) -> float:
@@ -118,5 +136,10 @@ def summarize(logs: Sequence[EpisodeLog], controller: Any = None) -> dict[str, A
             for name in couplings
         }
         out["rms_human_torque"] = float(np.sqrt(np.mean([m["rms_human_torque"] ** 2 for m in per])))
+    if per and all("summed_activation" in m for m in per):  # the muscled wearer's effort
+        out["summed_activation"] = float(np.mean([m["summed_activation"] for m in per]))
+        out["summed_activation_std"] = float(np.std([m["summed_activation"] for m in per]))
+        out["peak_summed_activation"] = float(np.max([m["peak_summed_activation"] for m in per]))
+        out["rms_activation"] = float(np.sqrt(np.mean([m["rms_activation"] ** 2 for m in per])))
     out["per_episode"] = per
     return out

@@ -63,6 +63,8 @@ def controller_columns(results: dict[str, dict[str, Any]]) -> tuple[tuple[str, A
         )
     if names:
         extra.append(("person's RMS joint torque (N·m)", lambda r: _num(r.get("rms_human_torque"), ".2f")))
+    if any("summed_activation" in r for r in results.values()):  # the muscled wearer
+        extra.append(("summed muscle activation", lambda r: _num(r.get("summed_activation"), ".2f")))
     if not names:
         return CONTROLLER_COLUMNS
     base = tuple(col for col in CONTROLLER_COLUMNS if col[0] != "RMS handle force (N)")

@@ -30,7 +30,7 @@ def run_episode(
     obs, reset_info = env.reset(seed=int(seed))
     base = getattr(env, "unwrapped", env)
     L: ObservationLayout = getattr(base, "obs_layout", OBS_LAYOUT)
-    keys = ("t", "dt", "pe", "oe", "exyz", "eo", "pd", "p", "tau", "w", "eig", "sat", "ims", "ipk", "htau")
+    keys = ("t", "dt", "pe", "oe", "exyz", "eo", "pd", "p", "tau", "w", "eig", "sat", "ims", "ipk", "htau", "act")
     rec: dict[str, list] = {k: [] for k in keys}
     couplings = tuple(getattr(base, "coupling_names", ())) if getattr(base, "wearer", "payload") == "strapped" else ()
     unstable = False
@@ -63,6 +63,8 @@ def run_episode(
             rec["ims"].append([np.asarray(info["interaction_rms"][c], dtype=float) ** 2 for c in couplings])
             rec["ipk"].append([float(info["interaction_peak"][c]) for c in couplings])
             rec["htau"].append(np.asarray(info["human_torque"], dtype=float))
+        if "muscle_activation" in info:  # the muscled wearer
+            rec["act"].append(np.asarray(info["muscle_activation"], dtype=float))
         n += 1
         if info.get("unstable", False) or terminated:
             unstable = bool(info.get("unstable", terminated))
@@ -97,6 +99,7 @@ def run_episode(
         interaction_ms=arr("ims", (len(couplings), 6)) if couplings else np.zeros((0, 0, 6)),
         interaction_peak=arr("ipk", (len(couplings),)) if couplings else np.zeros((0, 0)),
         human_torque=arr("htau", (7,)) if couplings else np.zeros((0, 7)),
+        muscle_activation=np.asarray(rec["act"], dtype=float) if rec["act"] else np.zeros((0, 0)),
     )
 
 
