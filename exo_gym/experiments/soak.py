@@ -36,15 +36,26 @@ SEED0 = 20_000
 
 
 def soak_cell(
-    law: str, intent: str, actions: str, episodes: int, seed: int, duration: float, env_id: str = "ExoArm-v1"
+    law: str,
+    intent: str,
+    actions: str,
+    episodes: int,
+    seed: int,
+    duration: float,
+    env_id: str = "ExoArm-v1",
+    wearer: str = "strapped",
 ) -> dict[str, Any]:
-    """Run ``episodes`` episodes of one cell and summarise them (on ``env_id``'s wearer)."""
+    """Run ``episodes`` episodes of one cell and summarise them (on ``env_id``'s wearer; v1: ``wearer`` the
+    torque-driven ``"strapped"`` arm or the muscled ``"myoarm"``)."""
     from controllers.mujoco_reader import link_parameters
     from exo_gym.envs.exo_arm_residual_v0 import ExoArmResidualEnv
     from exo_gym.experiments.rollout import wearer_of
 
+    human_options: dict[str, Any] = {"intent": intent}
+    if wearer != "strapped":
+        human_options["wearer"] = wearer
     env = ExoArmResidualEnv(
-        wearer=wearer_of(env_id), controller=LAWS[law], human_options={"intent": intent}, episode_duration=duration
+        wearer=wearer_of(env_id), controller=LAWS[law], human_options=human_options, episode_duration=duration
     )
     rng = np.random.default_rng(seed)
     n_act = env.action_space.shape[0]
@@ -64,6 +75,7 @@ def soak_cell(
         "exceptions": [],
         "env": env_id,
         "max_interaction_force": 0.0,
+        "wearer": wearer,
     }
     for k in range(episodes):
         env.reset(seed=seed + k)
@@ -82,6 +94,9 @@ def soak_cell(
                 out["saturated_substeps"] += int(info["saturated_substeps"])
                 if "interaction_peak" in info:
                     out["max_interaction_force"] = max(out["max_interaction_force"], *info["interaction_peak"].values())
+                if "muscle_activation" in info:  # the muscled wearer: its largest summed activation
+                    summed = float(np.sum(info["muscle_activation"]))
+                    out["max_summed_activation"] = max(out.get("max_summed_activation", 0.0), summed)
                 out["substeps"] += env.frame_skip
                 if terminated:
                     out["unstable"] += 1
@@ -106,6 +121,12 @@ def build_parser() -> argparse.ArgumentParser:
         description=__doc__.split("\n\n")[0] + " Writes OUT/NAME.json.", formatter_class=HelpFormatter
     )
     p.add_argument("--env", choices=ENV_IDS, default="ExoArm-v1", help="the wearer: v1 strapped in, v0 the payload")
+    p.add_argument(
+        "--wearer",
+        choices=("strapped", "myoarm"),
+        default="strapped",
+        help="v1's wearer: the torque-driven arm or MyoSuite's muscled arm (needs myo-sim)",
+    )
     p.add_argument("--episodes", type=int, default=36, help="episodes per (law, intent, actions) cell")
     p.add_argument(
         "--intent",
@@ -141,6 +162,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         args.intent = list(INTENTS if args.env == "ExoArm-v1" else V0_INTENTS)
     if args.env == "ExoArm-v0" and (bad := sorted(set(args.intent) - set(V0_INTENTS))):
         parser.error(f"--intent {' '.join(bad)}: ExoArm-v0's person has the intents {', '.join(V0_INTENTS)}")
+    if args.wearer != "strapped" and args.env != "ExoArm-v1":
+        parser.error(f"--wearer {args.wearer}: only ExoArm-v1 has a strapped wearer")
     if not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
     if not args.name or os.sep in args.name or "/" in args.name:
@@ -158,7 +181,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     results = []
     for law, intent, actions in tqdm(cells, desc="soak", unit="cell", disable=args.no_progress):
         seed = args.seed + 1000 * (INTENTS.index(intent) * len(ACTIONS) + ACTIONS.index(actions))
-        results.append(soak_cell(law, intent, actions, args.episodes, seed, args.duration, args.env))
+        results.append(soak_cell(law, intent, actions, args.episodes, seed, args.duration, args.env, args.wearer))
         r = results[-1]
         print(
             f"{law:10s} {intent:7s} {actions:7s}: {r['unstable']}/{r['episodes']} unstable, "

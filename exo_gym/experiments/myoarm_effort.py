@@ -1,0 +1,190 @@
+"""The effort it takes the person: MyoSuite's muscled arm strapped into ExoArm-v1 (``human_options={"wearer":
+"myoarm"}``), following the task while holding their own arm's weight, under (a) the exo at zero torque (a passive
+exo's weight on the person), (b) the exo's gravity compensation, (c) VDC-NAL tracking the task. Per row: the summed
+and RMS muscle activation, every coupling's RMS and peak force, the tracking error (the same seeds in every row).
+The residual agent row of the issue is not here: no trained residual agent for the myoarm wearer exists.
+
+    exo-gym myoarm-effort --episodes 3 --out results/myoarm     (or python scripts/myoarm_effort.py …)
+
+Writes OUT/results.json and OUT/effort.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+
+ROWS = ("exo at zero torque", "gravity compensation", "VDC-NAL")
+"""The exo's control in each row (the issue's (a)–(c))."""
+WEARER = {"wearer": "myoarm", "intent": "follow", "gravity_support": (1.0, 1.0)}
+"""The person of every row: MyoSuite's arm following the task's motion (with their drawn lag), holding all of their
+own arm's weight (σ = 1: the effort of holding the arm is then the person's, as it is without an exo)."""
+SEED0 = 30_000
+"""First seed (none of the evaluation's, training's or soak's)."""
+
+
+class ExoGravityCompensation:
+    """A low-level controller that holds the exo's own weight and does nothing else: τ = g(q) of the exo alone
+    (its model without the person, ``env.controller_model``; MuJoCo's bias force at zero velocity)."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.n = model.nv
+
+    def reset(self) -> None:
+        """Nothing to reset (no state)."""
+
+    def torque(self, obs: np.ndarray) -> np.ndarray:
+        """The gravity torque of the exo at the observation's joint angles (its first n entries)."""
+        self.data.qpos[:] = obs[: self.n]
+        self.data.qvel[:] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+        return self.data.qfrc_bias.copy()
+
+
+def make_row_env(row: str, episode_duration: float) -> Any:
+    """The env of a row: ExoArm-v1 with the myoarm wearer and the row's exo control (driven with a zero action)."""
+    if row == "VDC-NAL":
+        from exo_gym.experiments.rollout import make_env
+
+        env, _ = make_env("vdc-nal", human_options=dict(WEARER), episode_duration=episode_duration)
+        return env
+    from exo_gym.envs.exo_arm_v0 import ExoArmEnv
+
+    env = ExoArmEnv(wearer="strapped", human_options=dict(WEARER), episode_duration=episode_duration, compiled=False)
+    if row == "gravity compensation":
+        env.low_level_controller = ExoGravityCompensation(env.controller_model)
+    elif row != "exo at zero torque":
+        raise ValueError(f"row must be one of {ROWS}, got {row!r}")
+    return env
+
+
+def run_rows(episodes: int, seed: int, duration: float, progress: bool = True) -> tuple[dict[str, Any], dict]:
+    """Every row's summary (``summarize``, plus the mean summed activation over time of the first episode) on the
+    seeds seed … seed + episodes − 1, and the logs {row: [EpisodeLog]}."""
+    from exo_gym.experiments.metrics import summarize
+    from exo_gym.experiments.rollout import run_episode
+
+    results: dict[str, Any] = {}
+    logs: dict[str, list] = {}
+    for row in ROWS:
+        env = make_row_env(row, duration)
+        n = env.action_space.shape[0]
+        row_logs = []
+        for k in range(episodes):
+            t0 = time.perf_counter()
+            row_logs.append(run_episode(env, lambda obs, n=n: np.zeros(n), seed + k))
+            if progress:
+                m = row_logs[-1].metrics()
+                print(
+                    f"{row:22s} seed {seed + k}: summed activation {m.get('summed_activation', float('nan')):.2f}, "
+                    f"upper-arm cuff RMS {m.get('rms_force_upper_arm_cuff', float('nan')):.1f} N, "
+                    f"{time.perf_counter() - t0:.0f} s",
+                    flush=True,
+                )
+        env.close()
+        summary = summarize(row_logs)
+        summary.pop("per_episode", None)
+        results[row] = summary
+        logs[row] = row_logs
+    return results, logs
+
+
+def plot(results: dict[str, Any], logs: dict[str, list], path: str) -> None:
+    """Bars of the summed activation (mean ± std over the episodes) and of every coupling's RMS force per row, and
+    the summed activation over time of the first episode of each row."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(results)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    ax = axes[0]
+    mean = [results[r]["summed_activation"] for r in rows]
+    std = [results[r]["summed_activation_std"] for r in rows]
+    ax.bar(range(len(rows)), mean, yerr=std, color=["0.6", "tab:blue", "tab:green"][: len(rows)], capsize=4)
+    ax.set_xticks(range(len(rows)), rows, rotation=10)
+    ax.set_ylabel("summed muscle activation Σaᵢ (mean over the episode)")
+    ax.set_title("The person's effort")
+    ax = axes[1]
+    couplings = list(results[rows[0]]["interaction"])
+    width = 0.8 / len(rows)
+    for i, r in enumerate(rows):
+        vals = [results[r]["interaction"][c]["rms_force"] for c in couplings]
+        ax.bar(np.arange(len(couplings)) + (i - (len(rows) - 1) / 2) * width, vals, width, label=r)
+    ax.set_xticks(range(len(couplings)), [c.replace("_", " ") for c in couplings])
+    ax.set_ylabel("RMS force (N)")
+    ax.set_title("Forces at the cuffs and the handle")
+    ax.legend(fontsize=8)
+    ax = axes[2]
+    for r in rows:
+        lg = logs[r][0]
+        ax.plot(lg.t, lg.muscle_activation.sum(axis=1), label=r, lw=1)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("Σaᵢ")
+    ax.set_title(f"First episode (seed {logs[rows[0]][0].seed})")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0] + " Writes OUT/results.json and OUT/effort.png.",
+        formatter_class=HelpFormatter,
+    )
+    p.add_argument("--episodes", type=int, default=3, help="episodes per row (the same seeds in every row)")
+    p.add_argument("--duration", type=float, default=10.0, help="episode length (simulated s)")
+    p.add_argument("--seed", type=int, default=SEED0, help="first seed")
+    add_out(p, "myoarm", "results.json, effort.png")
+    p.add_argument("--no-progress", action="store_true", help="no per-episode lines")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if not args.duration > 0:
+        parser.error(f"--duration must be > 0, got {args.duration}")
+    try:
+        out = resolve_out(args.out, "myoarm")
+    except ValueError as exc:
+        parser.error(str(exc))
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {args.out} exists and is not a directory")
+    from exo_gym.myoarm.compose import myo_sim_problem
+
+    if problem := myo_sim_problem():
+        parser.error(problem)
+    from exo_gym.experiments.reporting import write_json
+
+    t0 = time.perf_counter()
+    results, logs = run_rows(args.episodes, args.seed, args.duration, progress=not args.no_progress)
+    out.mkdir(parents=True, exist_ok=True)
+    data = {
+        "rows": results,
+        "wearer": {k: list(v) if isinstance(v, tuple) else v for k, v in WEARER.items()},
+        "config": {**vars(args), "out": str(out), "wall_time_s": time.perf_counter() - t0},
+    }
+    write_json(str(out / "results.json"), data)
+    plot(results, logs, str(out / "effort.png"))
+    for row, r in results.items():
+        forces = ", ".join(f"{c} {v['rms_force']:.1f} N" for c, v in r["interaction"].items())
+        print(
+            f"{row:22s}: summed activation {r['summed_activation']:.2f} ± {r['summed_activation_std']:.2f}, "
+            f"RMS activation {r['rms_activation']:.3f}; RMS forces {forces}; pos RMSE {r['pos_rmse_mm_mean']:.1f} mm"
+        )
+    print(f"wrote {out / 'results.json'} and {out / 'effort.png'}")
+    return data
