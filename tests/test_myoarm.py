@@ -148,3 +148,30 @@ def test_rollout_records_the_effort(env):
     m = log.metrics()
     assert m["summed_activation"] == pytest.approx(float(np.mean(log.muscle_activation.sum(axis=1))))
     assert 0.0 < m["rms_activation"] <= 1.0
+
+
+def test_residual_env_runs_vdc_under_the_myoarm_wearer():
+    env = gym.make("ExoArmResidual-v1", human_options={"wearer": "myoarm", "intent": "reach"}, episode_duration=0.3)
+    env.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        _, _, term, trunc, info = env.step(rng.choice([-1.0, 1.0], 7))
+        assert not term, info.get("failure")
+        if trunc:
+            break
+    assert trunc and info["min_eig_L"] > 0.0
+    env.close()
+
+
+@pytest.mark.slow
+def test_short_soak_every_intent_and_residual():
+    """The soak's cells, 1 s each: no unstable episode, no exception escaping env.step (the full soak: 10 s
+    episodes, `exo-gym soak --wearer myoarm`)."""
+    from exo_gym.experiments.soak import ACTIONS, INTENTS, soak_cell
+
+    for i, intent in enumerate(INTENTS):
+        for j, actions in enumerate(ACTIONS):
+            r = soak_cell("nal-robust", intent, actions, 1, 40_000 + 10 * i + j, 1.0, wearer="myoarm")
+            what = (intent, actions, r["failures"], r["exceptions"])
+            assert r["unstable"] == 0 and r["escaped_exceptions"] == 0, what
+            assert r["steps"] == 100
