@@ -166,8 +166,10 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     controllers and baselines on the numba kernel. ``compiled=False`` is the Python reference path; both give the
     same numbers to round-off, and the same substep and message when an episode fails
     (``tests/test_compiled_loop.py``). Other low-level controllers (the numpy backend, custom objects) run on
-    the Python path; ``env.compiled_reason`` says why. If MuJoCo's C API cannot be reached (another mujoco
-    version, bindings without raw pointers), the env warns once and runs the Python path.
+    the Python path, and so does v1's muscled wearer (``human_options={"wearer": "myoarm"}``, exo_gym.myoarm: its
+    static optimisation and MuJoCo's muscle model have no compiled twin); ``env.compiled_reason`` says why. If
+    MuJoCo's C API cannot be reached (another mujoco version, bindings without raw pointers), the env warns once
+    and runs the Python path.
 
     ## Arguments
     | Parameter               | Type       | Default                 | Description                                    |
