@@ -107,20 +107,21 @@ def plot(results: dict[str, Any], logs: dict[str, list], path: str) -> None:
     import matplotlib.pyplot as plt
 
     rows = list(results)
+    colors = {r: f"C{i}" for i, r in enumerate(rows)}
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     ax = axes[0]
     mean = [results[r]["summed_activation"] for r in rows]
     std = [results[r]["summed_activation_std"] for r in rows]
-    ax.bar(range(len(rows)), mean, yerr=std, color=["0.6", "tab:blue", "tab:green"][: len(rows)], capsize=4)
+    ax.bar(range(len(rows)), mean, yerr=std, color=[colors[r] for r in rows], capsize=4)
     ax.set_xticks(range(len(rows)), rows, rotation=10)
-    ax.set_ylabel("summed muscle activation Σaᵢ (mean over the episode)")
-    ax.set_title("The person's effort")
+    ax.set_ylabel("Σaᵢ, mean over the episode")
+    ax.set_title(f"The person's effort (mean ± std, {len(logs[rows[0]])} episodes)")
     ax = axes[1]
     couplings = list(results[rows[0]]["interaction"])
     width = 0.8 / len(rows)
     for i, r in enumerate(rows):
         vals = [results[r]["interaction"][c]["rms_force"] for c in couplings]
-        ax.bar(np.arange(len(couplings)) + (i - (len(rows) - 1) / 2) * width, vals, width, label=r)
+        ax.bar(np.arange(len(couplings)) + (i - (len(rows) - 1) / 2) * width, vals, width, label=r, color=colors[r])
     ax.set_xticks(range(len(couplings)), [c.replace("_", " ") for c in couplings])
     ax.set_ylabel("RMS force (N)")
     ax.set_title("Forces at the cuffs and the handle")
@@ -128,9 +129,9 @@ def plot(results: dict[str, Any], logs: dict[str, list], path: str) -> None:
     ax = axes[2]
     for r in rows:
         lg = logs[r][0]
-        ax.plot(lg.t, lg.muscle_activation.sum(axis=1), label=r, lw=1)
+        ax.plot(lg.t, lg.muscle_activation.sum(axis=1), label=r, lw=1, color=colors[r])
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("Σaᵢ")
+    ax.set_ylabel("summed muscle activation Σaᵢ")
     ax.set_title(f"First episode (seed {logs[rows[0]][0].seed})")
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -1,0 +1,41 @@
+"""The muscled wearer's effort experiment (exo_gym.experiments.myoarm_effort): its gravity compensation holds the
+exo still; the command writes its results (slow, needs myo-sim)."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from exo_gym.experiments.myoarm_effort import ExoGravityCompensation
+from exo_gym.strapped.compose import exo_spec_v1
+
+
+def test_gravity_compensation_holds_the_exo_alone_at_rest():
+    model = exo_spec_v1("exo_arm.xml")[0].compile()
+    gc = ExoGravityCompensation(model)
+    data = mujoco.MjData(model)
+    data.qpos[:] = [0.6, 0.4, -0.2, 1.0, 0.3, -0.2, 0.1]
+    mujoco.mj_forward(model, data)
+    data.qfrc_applied[:] = gc.torque(np.concatenate([data.qpos, np.zeros(7)]))
+    mujoco.mj_forward(model, data)
+    # no motion from rest: M q̈ = τ − g (joint limits inactive in this pose, no velocity, no damping force)
+    np.testing.assert_allclose(data.qacc, 0.0, atol=1e-8)
+    data.qfrc_applied[:] = 0.0
+    mujoco.mj_forward(model, data)
+    assert np.max(np.abs(data.qacc)) > 1.0  # without it the exo falls
+
+
+@pytest.mark.slow
+def test_command_writes_results_and_figure(tmp_path):
+    pytest.importorskip("myo_sim")
+    from exo_gym.experiments.myoarm_effort import ROWS, main
+
+    data = main(["--episodes", "1", "--duration", "0.2", "--out", str(tmp_path / "m"), "--no-progress"])
+    assert list(data["rows"]) == list(ROWS)
+    saved = json.loads((tmp_path / "m" / "results.json").read_text())
+    for row in ROWS:
+        r = saved["rows"][row]
+        assert r["episodes"] == 1 and r["unstable"] == 0 and r["summed_activation"] > 0.0
+        assert set(r["interaction"]) == {"upper_arm_cuff", "forearm_cuff", "handle"}
+    assert (tmp_path / "m" / "effort.png").stat().st_size > 10_000
