@@ -39,3 +39,16 @@ def test_command_writes_results_and_figure(tmp_path):
         assert r["episodes"] == 1 and r["unstable"] == 0 and r["summed_activation"] > 0.0
         assert set(r["interaction"]) == {"upper_arm_cuff", "forearm_cuff", "handle"}
     assert (tmp_path / "m" / "effort.png").stat().st_size > 10_000
+
+
+def test_without_myo_sim_the_wearer_says_what_to_install(monkeypatch):
+    import sys
+
+    from exo_gym.myoarm.compose import _myoarm_spec_built, compose_myoarm, myo_sim_problem
+
+    monkeypatch.setitem(sys.modules, "myo_sim", None)  # as if not installed
+    _myoarm_spec_built.cache_clear()
+    assert "pip install -e '.[myo]'" in myo_sim_problem()
+    with pytest.raises(ImportError, match="myo-sim"):
+        compose_myoarm("exo_arm.xml")
+    _myoarm_spec_built.cache_clear()
