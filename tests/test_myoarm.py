@@ -105,6 +105,8 @@ def test_steps_report_activations_and_stay_stable(env):
     act = info["muscle_activation"]
     assert act.shape == (63,) and np.all((act >= 0.0) & (act <= 1.0)) and act.sum() > 0.1
     assert info["muscle_residual"].shape == (7,) and info["human_torque"].shape == (7,)
+    # a person holding their arm and following: every step's wanted torque within their strength, made exactly
+    assert np.max(np.abs(info["muscle_residual"])) < 1e-5
     assert set(info["interaction_wrench"]) == {"upper_arm_cuff", "forearm_cuff", "handle"}
     assert np.all(np.isfinite(obs))
 
