@@ -1,8 +1,8 @@
 """Per-episode records and the metrics computed from them (position/orientation RMSE, torques, handle force,
 λ_min(L̂), saturation; the wearer's: the RMS and peak interaction force (v1: every coupling's RMS force and moment
 over the substeps and its peak, all couplings together; v0: the handle), the person's RMS joint torque (v1) and the
-fraction of time at their cap; the exo's mechanical energy and the handle's jerk), and their summary over
-episodes."""
+fraction of time at their cap, with the muscled wearer its summed and RMS muscle activation; the exo's mechanical
+energy and the handle's jerk), and their summary over episodes."""
 
 from __future__ import annotations
 
@@ -44,6 +44,7 @@ class EpisodeLog:
     human_torque: np.ndarray = field(default_factory=lambda: np.zeros((0, 7)))  # (T, 7) the person's joint torques
     energy: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (T,) J, Σ|τᵀq̇|dt over each step's substeps
     human_at_cap: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (T,) 1: the person at their cap
+    muscle_activation: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (T, muscles), the myoarm wearer
 
     def metrics(self) -> dict[str, float]:
         """Scalar metrics of this episode."""
@@ -84,6 +85,7 @@ class EpisodeLog:
         else:  # the payload wearer: their one coupling is the handle
             out["rms_interaction_force"] = out["rms_human_force"]
             out["peak_interaction_force"] = out["peak_human_force"]
+        out.update(effort_metrics(self.muscle_activation))
         return out
 
     def wearer_metrics(self) -> dict[str, float]:
@@ -108,6 +110,21 @@ class EpisodeLog:
 def step_period(t: np.ndarray) -> float:
     """The agent step (s) of an episode's step times (their median spacing; the first step's time if only one)."""
     return float(np.median(np.diff(t))) if len(t) > 1 else float(t[0])
+
+
+def effort_metrics(activation: np.ndarray) -> dict[str, float]:
+    """The muscled wearer's effort from its activations (T, muscles) at the agent steps (none without muscles):
+    ``summed_activation`` the mean over the steps of Σᵢ aᵢ (in "muscles fully on"), ``peak_summed_activation`` its
+    largest step, ``rms_activation`` the RMS of every muscle's activation over the steps and the muscles."""
+    a = np.asarray(activation, dtype=float)
+    if a.ndim != 2 or not a.size:
+        return {}
+    summed = a.sum(axis=1)
+    return {
+        "summed_activation": float(np.mean(summed)),
+        "peak_summed_activation": float(np.max(summed)),
+        "rms_activation": float(np.sqrt(np.mean(a**2))),
+    }
 
 
 def rms(x: np.ndarray) -> float:
@@ -158,5 +175,10 @@ def summarize(logs: Sequence[EpisodeLog], controller: Any = None) -> dict[str, A
             for name in couplings
         }
         out["rms_human_torque"] = float(np.sqrt(np.mean([m["rms_human_torque"] ** 2 for m in per])))
+    if per and all("summed_activation" in m for m in per):  # the muscled wearer's effort
+        out["summed_activation"] = float(np.mean([m["summed_activation"] for m in per]))
+        out["summed_activation_std"] = float(np.std([m["summed_activation"] for m in per]))
+        out["peak_summed_activation"] = float(np.max([m["peak_summed_activation"] for m in per]))
+        out["rms_activation"] = float(np.sqrt(np.mean([m["rms_activation"] ** 2 for m in per])))
     out["per_episode"] = per
     return out

@@ -30,7 +30,26 @@ def run_episode(
     obs, reset_info = env.reset(seed=int(seed))
     base = getattr(env, "unwrapped", env)
     L: ObservationLayout = getattr(base, "obs_layout", OBS_LAYOUT)
-    keys = ("t", "dt", "pe", "oe", "exyz", "eo", "pd", "p", "tau", "w", "eig", "sat", "ims", "ipk", "htau", "en", "cap")
+    keys = (
+        "t",
+        "dt",
+        "pe",
+        "oe",
+        "exyz",
+        "eo",
+        "pd",
+        "p",
+        "tau",
+        "w",
+        "eig",
+        "sat",
+        "ims",
+        "ipk",
+        "htau",
+        "en",
+        "cap",
+        "act",
+    )
     rec: dict[str, list] = {k: [] for k in keys}
     couplings = tuple(getattr(base, "coupling_names", ())) if getattr(base, "wearer", "payload") == "strapped" else ()
     unstable = False
@@ -65,6 +84,8 @@ def run_episode(
             rec["ims"].append([np.asarray(info["interaction_rms"][c], dtype=float) ** 2 for c in couplings])
             rec["ipk"].append([float(info["interaction_peak"][c]) for c in couplings])
             rec["htau"].append(np.asarray(info["human_torque"], dtype=float))
+        if "muscle_activation" in info:  # the muscled wearer
+            rec["act"].append(np.asarray(info["muscle_activation"], dtype=float))
         n += 1
         if info.get("unstable", False) or terminated:
             unstable = bool(info.get("unstable", terminated))
@@ -101,6 +122,7 @@ def run_episode(
         human_torque=arr("htau", (7,)) if couplings else np.zeros((0, 7)),
         energy=arr("en", ()),
         human_at_cap=arr("cap", ()),
+        muscle_activation=np.asarray(rec["act"], dtype=float) if rec["act"] else np.zeros((0, 0)),
     )
 
 
