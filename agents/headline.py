@@ -150,6 +150,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--skip-train", action="store_true", help="re-evaluate the agents already in OUT/runs/")
     p.add_argument("--force", action="store_true", help="retrain over agents already in OUT/runs/")
     p.add_argument(
+        "--reference",
+        default=None,
+        metavar="ROW",
+        help="with --seeds: the row the claim is against, e.g. 'vdc-nal (tuned)' for the wearable point of "
+        "--tuned's vdc-nal.json (None: the VDC-NAL row with the lowest position RMSE among the wearable ones)",
+    )
+    p.add_argument(
         "--resume",
         action="store_true",
         help="with --seeds: continue the training runs already in OUT/runs/ to --timesteps (a killed headline "

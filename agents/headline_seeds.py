@@ -37,8 +37,8 @@ def agent_env(args: argparse.Namespace) -> str:
 VDC_NAL_TARGETS = ("vdc-nal", "vdc-nal-robust")
 """The controllers of the rows the claim's reference is chosen from (the better of paper-gain and tuned VDC-NAL)."""
 
-CLASSICAL = ("vdc-nal", "vdc-nal-robust", "pd-gravity")
-TUNED = ("vdc-nal", "vdc-nal-robust", "pd-gravity")
+CLASSICAL = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
+TUNED = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
 
 
 def seed_runs(out: Path, algo: str, seeds: list[int], scratch: bool) -> dict[tuple[int, str], Path]:
@@ -252,7 +252,12 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             train_s[s] = float(run_summary.get("train_wall_s", float("nan")))
             curves[s] = {"num_timesteps": run_summary.get("num_timesteps"), **(run_summary.get("learning_curve") or {})}
     candidates = reference_candidates(rows)
-    reference = min(candidates, key=lambda k: rows[k]["pos_rmse_mm_mean"])
+    if getattr(args, "reference", None):
+        if args.reference not in rows:
+            raise ValueError(f"--reference {args.reference!r} is not a row; the rows are {sorted(rows)}")
+        reference = args.reference
+    else:
+        reference = min(candidates, key=lambda k: rows[k]["pos_rmse_mm_mean"])
     improvement = {
         k: {
             "pos": interval(improvement_scores(agents, rows[k], "pos_rmse_mm")),
