@@ -18,6 +18,8 @@ from pathlib import Path
 SECTIONS = (
     "baseline_v1",
     "soak_v1",
+    "myoarm",
+    "soak_myoarm",
     "fronts",
     "wearable",
     "baseline",
@@ -71,6 +73,27 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "robust",
                 "--no-progress",
             ],
+        ],
+        "myoarm": [["myoarm-effort", "--episodes", "4", "--out", f"{results}/myoarm", "--no-progress"]],
+        "soak_myoarm": [
+            [
+                "soak",
+                "--env",
+                "ExoArm-v1",
+                "--wearer",
+                "myoarm",
+                "--law",
+                "nal-robust",
+                "--episodes",
+                "4",
+                "--duration",
+                "10",
+                "--out",
+                f"{results}/soak_v1",
+                "--name",
+                "myoarm",
+                "--no-progress",
+            ]
         ],
         "fronts": [
             [

@@ -251,6 +251,7 @@ def _parse(line: list[str]):
         "fronts": "exo_gym.experiments.fronts",
         "wearable": "exo_gym.experiments.wearable",
         "sag": "exo_gym.experiments.sag",
+        "myoarm-effort": "exo_gym.experiments.myoarm_effort",
     }[name]
     import importlib
 
@@ -336,6 +337,13 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     (wear,) = [_parse(x) for x in steps["wearable"]]
     cfg = json.loads((res / "wearable" / "results.json").read_text())["held_out_config"]
     assert cfg == {"episodes": wear.episodes, "first_seed": wear.seed, "duration_s": wear.duration}
+    (effort,) = [_parse(x) for x in steps["myoarm"]]
+    cfg = json.loads((res / "myoarm" / "results.json").read_text())["config"]
+    assert (effort.episodes, effort.duration, effort.seed) == (cfg["episodes"], cfg["duration"], cfg["seed"])
+    (soak_m,) = [_parse(x) for x in steps["soak_myoarm"]]
+    cfg = json.loads((res / "soak_v1" / "myoarm.json").read_text())["config"]
+    for key in ("episodes", "intent", "actions", "law", "duration", "seed", "wearer"):
+        assert getattr(soak_m, key) == cfg[key], key
     (sag,) = [_parse(x) for x in steps["sag"]]
     cfg = json.loads((res / "sag" / "results.json").read_text())["config"]
     assert (sag.episodes, sag.seed, sag.duration, sag.controllers) == (

@@ -19,6 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from exo_gym.experiments.generalisation import improvement_over
+from exo_gym.experiments.reporting import COUPLING_LABELS
+from exo_gym.experiments.statistics import improvement_pct
 
 ROOT = Path.cwd()
 """The repository root the defaults refer to: the working directory (run from the clone's top level)."""
@@ -36,10 +38,14 @@ def _pct(x: Any) -> str:
     return "–" if x is None or x != x else f"{100 * x:.1f} %"
 
 
-def soak_section(data: dict[str, Any], source: str, results_dir: Path, folder: str = "soak") -> list[str]:
-    """The soak benchmark (scripts/soak.py): every results/<folder>/*.json, the paper's law beside the robust one;
-    the strapped wearer's (v1) with the largest coupling force of each cell."""
+def soak_section(
+    data: dict[str, Any], source: str, results_dir: Path, folder: str = "soak", wearer: str | None = None
+) -> list[str]:
+    """The soak benchmark (scripts/soak.py): every results/<folder>/*.json (of v1's ``wearer`` only, if given), the
+    paper's law beside the robust one; the strapped wearer's (v1) with the largest coupling force of each cell."""
     files = sorted((results_dir / folder).glob("*.json"))
+    if wearer is not None:
+        files = [f for f in files if json.loads(f.read_text())["config"].get("wearer", "strapped") == wearer]
     cells = [c for f in files for c in json.loads(f.read_text())["cells"]]
     order = {"nal": 0, "nal-robust": 1}
     intents = ("follow", "lead", "reach", "random", "relaxed", "spastic")
@@ -520,9 +526,45 @@ def sag_section(data: dict[str, Any], source: str, results_dir: Path) -> list[st
     return lines
 
 
+def myoarm_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The muscled wearer's effort (exo-gym myoarm-effort): summed activation and coupling forces per exo control."""
+    cfg, w = data["config"], data["wearer"]
+    rows = data["rows"]
+    couplings = list(next(iter(rows.values()))["interaction"])
+    lines = [
+        f"MyoSuite's arm (`wearer: myoarm`), intent `{w['intent']}`, holding σ = {w['gravity_support'][0]:g} of their "
+        f"arm's weight; {cfg['episodes']} episodes of {cfg['duration']:g} s (seeds {cfg['seed']}…), the same in every "
+        f"row; mean ± std over episodes; from `{source}`, plot `effort.png`.",
+        "",
+        "| exo control | summed muscle activation | RMS activation | "
+        + " | ".join(f"{COUPLING_LABELS.get(c, c)}: RMS force (N)" for c in couplings)
+        + " | person's RMS joint torque (N·m) | position RMSE (mm) |",
+        "|---|---|---|" + "---|" * len(couplings) + "---|---|",
+    ]
+    for name, r in rows.items():
+        lines.append(
+            f"| {name} | {r['summed_activation']:.2f} ± {r['summed_activation_std']:.2f} | {r['rms_activation']:.3f} | "
+            + " | ".join(f"{r['interaction'][c]['rms_force']:.1f}" for c in couplings)
+            + f" | {r['rms_human_torque']:.2f} | {_pm(r, 'pos_rmse_mm')} |"
+        )
+    base, other = rows.get("exo at zero torque"), [k for k in rows if k != "exo at zero torque"]
+    if base is not None and other:
+        lines += [
+            "",
+            "Summed activation against the exo at zero torque (improvement, positive = less effort): "
+            + "; ".join(
+                f"{k} {improvement_pct(rows[k]['summed_activation'], base['summed_activation']):+.0f} %" for k in other
+            )
+            + ".",
+        ]
+    return lines
+
+
 SECTIONS = {
     "baseline_v1": ("baseline_v1/results.json", baseline_section),
-    "soak_v1": ("soak_v1/robust.json", lambda d, s, r: soak_section(d, s, r, folder="soak_v1")),
+    "soak_v1": ("soak_v1/robust.json", lambda d, s, r: soak_section(d, s, r, folder="soak_v1", wearer="strapped")),
+    "soak_myoarm": ("soak_v1/myoarm.json", lambda d, s, r: soak_section(d, s, r, folder="soak_v1", wearer="myoarm")),
+    "myoarm": ("myoarm/results.json", myoarm_section),
     "wearable": ("wearable/results.json", wearable_section),
     "baseline": ("baseline/results.json", baseline_section),
     "sag": ("sag/results.json", sag_section),
