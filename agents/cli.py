@@ -52,9 +52,9 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "generalise": ("agents.commands", "generalise", "trained agents on people they were not trained with"),
     "handle-force": ("exo_gym.experiments.handle_force", "main", "VDC with a simulated F/T sensor at the handle"),
     "myoarm-effort": (
-        "exo_gym.experiments.myoarm_effort",
-        "main",
-        "the muscled wearer's effort under a passive exo, gravity compensation and VDC-NAL (needs myo-sim)",
+        "agents.commands",
+        "myoarm_effort",
+        "the muscled wearer's effort under a passive exo, gravity compensation, VDC-NAL and agents (needs myo-sim)",
     ),
     "readme": ("exo_gym.experiments.readme_tables", "main", "rewrite the README's tables from results/"),
     "results": (

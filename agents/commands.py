@@ -91,6 +91,23 @@ def generalise(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def myoarm_effort(argv: Sequence[str] | None = None) -> int:
+    """``exo-gym myoarm-effort``: every ``--agent`` loaded before any episode, then
+    ``exo_gym.experiments.myoarm_effort.main`` with them as rows."""
+    from exo_gym.experiments.generalisation import agent_label
+    from exo_gym.experiments.myoarm_effort import build_parser, main
+
+    args, _ = build_parser().parse_known_args(argv)
+    agents = {}
+    for run_dir in args.agent:
+        try:
+            agents[agent_label(run_dir)] = load_agent(run_dir, trust=args.trust)
+        except ValueError as exc:
+            build_parser().error(f"--agent {run_dir}: {exc}")
+    main(argv, agents=agents)
+    return 0
+
+
 def view(argv: Sequence[str] | None = None) -> int:
     """``exo-gym view`` / ``scripts/view.py``: ``exo_gym.experiments.view`` with the ``--agent`` run loaded."""
     from exo_gym.experiments.view import build_parser, main

@@ -52,3 +52,36 @@ def test_without_myo_sim_the_wearer_says_what_to_install(monkeypatch):
     with pytest.raises(ImportError, match="myo-sim"):
         compose_myoarm("exo_arm.xml")
     _myoarm_spec_built.cache_clear()
+
+
+@pytest.mark.slow
+def test_a_trained_agent_is_a_row_on_its_own_env_with_the_muscled_wearer(tmp_path):
+    """``exo-gym myoarm-effort --agent RUN`` runs the agent on its own env (base and gains from its config) with the
+    myoarm wearer; its row is measured like the others."""
+    pytest.importorskip("myo_sim")
+    from agents.cli import run_command
+    from agents.config import TrainConfig
+    from agents.training import train
+    from tests.training_helpers import tiny_hyperparams
+
+    run = tmp_path / "agent"
+    train(
+        TrainConfig(
+            base="vdc-nal",
+            out=str(run),
+            hyperparams=tiny_hyperparams(tmp_path),
+            timesteps=60,
+            eval_freq=60,
+            eval_episodes=1,
+            env_kwargs={"episode_duration": 0.2, "controller_kwargs": {"K_B": 2.0}},
+            progress_bar=False,
+            numbered=False,
+        )
+    )
+    out = tmp_path / "m"
+    argv = ["--episodes", "1", "--duration", "0.2", "--agent", str(run), "--out", str(out), "--no-progress"]
+    assert run_command("myoarm-effort", argv) == 0
+    saved = json.loads((out / "results.json").read_text())
+    label = next(k for k in saved["rows"] if k.startswith("residual"))
+    assert saved["rows"][label]["summed_activation"] > 0.0 and saved["rows"][label]["unstable"] == 0
+    assert saved["agents"][label]["env_kwargs"]["controller_kwargs"] == {"K_B": 2.0}

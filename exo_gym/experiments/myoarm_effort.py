@@ -2,7 +2,8 @@
 "myoarm"}``), following the task while holding their own arm's weight, under (a) the exo at zero torque (a passive
 exo's weight on the person), (b) the exo's gravity compensation, (c) VDC-NAL tracking the task. Per row: the summed
 and RMS muscle activation, every coupling's RMS and peak force, the tracking error (the same seeds in every row).
-The residual agent row of the issue is not here: no trained residual agent for the myoarm wearer exists.
+``--agent RUN_DIR`` adds a row per trained residual agent (d), on its own env (base controller and gains) with
+this wearer.
 
     exo-gym myoarm-effort --episodes 3 --out results/myoarm     (or python scripts/myoarm_effort.py …)
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import mujoco
@@ -67,21 +68,41 @@ def make_row_env(row: str, episode_duration: float) -> Any:
     return env
 
 
-def run_rows(episodes: int, seed: int, duration: float, progress: bool = True) -> tuple[dict[str, Any], dict]:
+def agent_env(agent: Any, episode_duration: float) -> Any:
+    """A trained agent's own env (its id and kwargs: the base controller and its gains) with the myoarm wearer."""
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401  (registers the envs)
+
+    kwargs = {**agent.env_kwargs, "human_options": dict(WEARER), "episode_duration": episode_duration}
+    if not agent.env_id.endswith("-v1"):
+        raise ValueError(f"the muscled wearer is a v1 wearer: the agent was trained on {agent.env_id}")
+    return gym.make(agent.env_id, **kwargs).unwrapped
+
+
+def run_rows(
+    episodes: int, seed: int, duration: float, progress: bool = True, agents: Mapping[str, Any] | None = None
+) -> tuple[dict[str, Any], dict]:
     """Every row's summary (``summarize``, plus the mean summed activation over time of the first episode) on the
-    seeds seed … seed + episodes − 1, and the logs {row: [EpisodeLog]}."""
+    seeds seed … seed + episodes − 1, and the logs {row: [EpisodeLog]}. ``agents`` (label → a loaded agent with
+    ``predict``, ``env_id``, ``env_kwargs``): more rows, each the agent on its own env with this wearer."""
     from exo_gym.experiments.metrics import summarize
     from exo_gym.experiments.rollout import run_episode
 
     results: dict[str, Any] = {}
     logs: dict[str, list] = {}
-    for row in ROWS:
-        env = make_row_env(row, duration)
+    rows: list[tuple[str, Any]] = [(row, None) for row in ROWS] + list((agents or {}).items())
+    for row, agent in rows:
+        env = make_row_env(row, duration) if agent is None else agent_env(agent, duration)
         n = env.action_space.shape[0]
+        if agent is None:
+            act = lambda obs, n=n: np.zeros(n)  # noqa: E731
+        else:
+            act = lambda obs, a=agent: a.predict(obs, deterministic=True)[0]  # noqa: E731
         row_logs = []
         for k in range(episodes):
             t0 = time.perf_counter()
-            row_logs.append(run_episode(env, lambda obs, n=n: np.zeros(n), seed + k))
+            row_logs.append(run_episode(env, act, seed + k))
             if progress:
                 m = row_logs[-1].metrics()
                 print(
@@ -147,16 +168,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=3, help="episodes per row (the same seeds in every row)")
     p.add_argument("--duration", type=float, default=10.0, help="episode length (simulated s)")
     p.add_argument("--seed", type=int, default=SEED0, help="first seed")
+    p.add_argument(
+        "--agent",
+        nargs="+",
+        default=[],
+        metavar="RUN_DIR",
+        help="trained residual agents (exo-gym train runs on ExoArmResidual-v1): a row each, on their own env",
+    )
+    p.add_argument("--trust", action="store_true", help="load --agent files whose SHA-256 differs from the manifest")
     add_out(p, "myoarm", "results.json, effort.png")
     p.add_argument("--no-progress", action="store_true", help="no per-episode lines")
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
+def main(argv: Sequence[str] | None = None, agents: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``exo-gym myoarm-effort`` (``agents.commands.myoarm_effort`` loads the ``--agent`` runs into ``agents``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.agent and agents is None:
+        parser.error("--agent: run this as `exo-gym myoarm-effort` (agents.commands loads the agents)")
     if not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
     try:
@@ -172,12 +204,13 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
     from exo_gym.experiments.reporting import write_json
 
     t0 = time.perf_counter()
-    results, logs = run_rows(args.episodes, args.seed, args.duration, progress=not args.no_progress)
+    results, logs = run_rows(args.episodes, args.seed, args.duration, progress=not args.no_progress, agents=agents)
     out.mkdir(parents=True, exist_ok=True)
     data = {
         "rows": results,
         "wearer": {k: list(v) if isinstance(v, tuple) else v for k, v in WEARER.items()},
         "config": {**vars(args), "out": str(out), "wall_time_s": time.perf_counter() - t0},
+        "agents": {k: {"env_id": a.env_id, "env_kwargs": a.env_kwargs} for k, a in (agents or {}).items()},
     }
     write_json(str(out / "results.json"), data)
     plot(results, logs, str(out / "effort.png"))
