@@ -31,6 +31,7 @@ SECTIONS = (
     "headline",
     "generalisation",
     "benchmark",
+    "benchmark_myoarm",
 )
 """The README sections in the order they are regenerated (the headline reads the tuning reports, the
 generalisation the headline's seed-0 agent)."""
@@ -224,6 +225,7 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
             ]
         ],
         "benchmark": [["benchmark", "--json", "--out", results]],
+        "benchmark_myoarm": [["benchmark", "--only", "myoarm", "--json", "--out", f"{results}/benchmark_myoarm"]],
     }
 
 

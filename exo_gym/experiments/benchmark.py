@@ -35,6 +35,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -182,8 +183,12 @@ def _make_env(env_id: str, python_path: bool = False):
 def _env_steps_us(env_ids: list[str], steps: int, repeats: int, python_path: bool = False) -> dict[str, float]:
     """Median µs per ``step`` (zero action; a reset whenever an episode ends, not timed) of each env, the envs timed
     in interleaved blocks of ``steps`` steps so that all see the same machine load."""
-    envs = {e: _make_env(e, python_path) for e in env_ids}
-    times: dict[str, list[float]] = {e: [] for e in env_ids}
+    return _steps_us({e: _make_env(e, python_path) for e in env_ids}, steps, repeats)
+
+
+def _steps_us(envs: dict[str, Any], steps: int, repeats: int) -> dict[str, float]:
+    """``_env_steps_us`` of envs already made (label → env)."""
+    times: dict[str, list[float]] = {e: [] for e in envs}
     for env in envs.values():
         env.reset(seed=0)
     zeros = {e: np.zeros(env.action_space.shape, dtype=env.action_space.dtype) for e, env in envs.items()}
@@ -303,12 +308,40 @@ def bench_training(ppo_steps: int = 4096, sac_steps: int = 600, python_path: boo
     return res
 
 
+def bench_myoarm(steps: int = 40, repeats: int = 3) -> dict:
+    """ExoArmResidual-v1 with the muscled wearer (MyoSuite's arm; Python path only) beside the torque-driven strapped
+    wearer on the Python path and compiled, interleaved in this process; empty (with a note) without myo-sim."""
+    from exo_gym.myoarm.compose import myo_sim_problem
+
+    if problem := myo_sim_problem():
+        print(f"myoarm benchmark skipped: {problem}", file=sys.stderr)
+        return {"myoarm_skipped": problem}
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401
+
+    envs = {
+        "myoarm": gym.make("ExoArmResidual-v1", human_options={"wearer": "myoarm"}),
+        "strapped_python": gym.make("ExoArmResidual-v1", compiled=False),
+        "strapped_compiled": gym.make("ExoArmResidual-v1"),
+    }
+    us = _steps_us(envs, steps, repeats)
+    return {
+        "myoarm_step_us": us["myoarm"],
+        "strapped_python_step_us": us["strapped_python"],
+        "strapped_compiled_step_us": us["strapped_compiled"],
+        "myoarm_over_strapped_python": us["myoarm"] / us["strapped_python"],
+        "myoarm_over_strapped_compiled": us["myoarm"] / us["strapped_compiled"],
+    }
+
+
 BENCHMARKS: dict[str, Callable[..., dict]] = {
     "envs": bench_envs,
     "training": bench_training,
     "mj_step": bench_mj_step,
     "controller": bench_controller,
     "fast_kernel": bench_fast_kernel,
+    "myoarm": bench_myoarm,
 }
 
 
@@ -416,6 +449,8 @@ def main(argv: list[str] | None = None, extensions: Sequence[Extension] = ()) ->
         )
     if "training" in selected:
         res.update(bench_training(python_path=args.python_path))
+    if "myoarm" in selected:
+        res.update(bench_myoarm(steps=max(args.steps // 25, 20), repeats=max(args.repeats // 2, 3)))
     for extension in extensions:
         if extension.name in selected:
             res.update(extension.run(args))
