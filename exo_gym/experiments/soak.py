@@ -4,7 +4,8 @@
 Per (law, intent, actions) cell: episodes, steps, unstable episodes (and their causes), exceptions that escaped
 ``env.step`` (must be 0), the minimum over all steps of λ_min(L̂), the largest ratio between a link-mass estimate
 and the true link mass (exo + the wearer's segment; max(m̂/m, m/m̂), so ≥ 1), and the fraction of substeps with a
-joint at its torque limit.
+joint at its torque limit; the wearer's: the largest and the RMS force of all couplings (v1), the fraction of steps
+with the person at their cap and the exo's mechanical energy.
 
     exo-gym soak --episodes 36 --intent reach random --actions zero uniform bang --law nal-robust --out results/soak \
         --name robust_resist
@@ -76,6 +77,9 @@ def soak_cell(
         "env": env_id,
         "max_interaction_force": 0.0,
         "wearer": wearer,
+        "interaction_sq_sum": 0.0,  # Σ over steps of the step's mean square of all couplings' forces (N²)
+        "human_at_cap_steps": 0,
+        "energy_j": 0.0,
     }
     for k in range(episodes):
         env.reset(seed=seed + k)
@@ -94,6 +98,11 @@ def soak_cell(
                 out["saturated_substeps"] += int(info["saturated_substeps"])
                 if "interaction_peak" in info:
                     out["max_interaction_force"] = max(out["max_interaction_force"], *info["interaction_peak"].values())
+                    out["interaction_sq_sum"] += sum(
+                        float(np.sum(r[:3] ** 2)) for r in info["interaction_rms"].values()
+                    )
+                out["human_at_cap_steps"] += int(bool(info.get("human_at_cap", False)))
+                out["energy_j"] += float(info.get("energy", 0.0))
                 if "muscle_activation" in info:  # the muscled wearer: its largest summed activation
                     summed = float(np.sum(info["muscle_activation"]))
                     out["max_summed_activation"] = max(out.get("max_summed_activation", 0.0), summed)
@@ -113,6 +122,8 @@ def soak_cell(
             out["exceptions"].append(f"seed {seed + k}: {type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
     env.close()
     out["saturation"] = out["saturated_substeps"] / max(out["substeps"], 1)
+    out["rms_interaction_force"] = math.sqrt(out["interaction_sq_sum"] / max(out["steps"], 1))
+    out["human_at_cap"] = out["human_at_cap_steps"] / max(out["steps"], 1)
     return out
 
 
