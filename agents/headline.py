@@ -271,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(str(exc))
     if args.resume and (args.seeds is None or args.force or args.skip_train):
         p.error("--resume continues a --seeds headline's training runs; it cannot go with --force or --skip-train")
+    if args.reference is not None and args.seeds is None:
+        p.error("--reference names the row of a --seeds headline's claim; give --seeds")
     resolve_base(p, args)
     if args.seeds is not None:
         for name in ("timesteps", "episodes", "eval_freq"):

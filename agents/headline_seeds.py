@@ -6,9 +6,10 @@ performance profile.
 
 Scores: for training seed s and held-out episode e, the position-RMSE improvement of the residual agent over the
 reference row, 100 (b_e − r_se) / b_e in %, b_e the reference's RMSE on the same episode. The reference is the
-better (lower mean position RMSE) of the VDC-NAL rows without an unstable episode: paper gains (``vdc-nal``,
-``vdc-nal-robust``) and tuned gains (every study in ``--tuned``). The bootstrap resamples seeds within each
-episode (runs × tasks = seeds × episodes).
+better (lower mean position RMSE) of the wearable VDC-NAL rows (no unstable episode, saturation within
+``MAX_REFERENCE_SATURATION``): paper gains (``vdc-nal``, ``vdc-nal-robust``) and tuned gains (every study in
+``--tuned``), or the row ``--reference`` names. Every replicate of the bootstrap resamples the seeds and the episodes
+(runs × tasks = seeds × episodes; ``two_level_bootstrap_ci``).
 
 The agents train on ``--base`` at the gains of ``--base-gains``/``--controller-kwargs`` (``agents.headline.
 resolve_base``); that base at those gains is a row (``base_row``), and ``claim_vs_base`` is the improvement over it.
@@ -219,7 +220,9 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                 progress_bar=False,
                 **flat_options(args),
                 force=args.force,
-                resume=bool(getattr(args, "resume", False)) and holds_run(d),
+                resume=bool(getattr(args, "resume", False))
+                and holds_run(d)
+                and any((d / "checkpoints").glob("step_*")),
                 numbered=False,
                 version=args.env[-2:],
             )

@@ -32,6 +32,16 @@ def test_defaults_are_the_baseline_gains_and_lie_inside_the_ranges() -> None:
     assert kw["gamma"] == kw["gamma_a"] == PAPER_GAINS["gamma"] and kw["xi"] == PAPER_GAINS["xi"]
     for f in spaces.FAMILIES:
         assert spaces.at_bounds(f, spaces.default_params(f, 7), 7) == []
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401
+
+    model = gym.make("ExoArm-v1").unwrapped.controller_model
+    for f in ("pd-gravity", "computed-torque"):  # the defaults are make_controller's own
+        ours = make_controller(f, model, **spaces.controller_kwargs(f, spaces.default_params(f, 7), 7))
+        theirs = make_controller(f, model)
+        np.testing.assert_array_equal(ours.kp, theirs.kp)
+        np.testing.assert_array_equal(ours.kd, theirs.kd)
 
 
 def test_force_and_moment_rows_and_link_scales_reach_the_controller() -> None:
@@ -106,6 +116,29 @@ def test_improvement_is_positive_when_the_candidate_is_lower() -> None:
     ref = np.array([10.0, 20.0])
     imp = wearable.improvement(np.array([[5.0, 30.0]]), ref)
     np.testing.assert_allclose(imp, [[50.0, -50.0]])
+    np.testing.assert_array_equal(wearable.improvement(ref[None, :], ref), [[0.0, 0.0]])
+
+
+def test_a_summary_covers_the_metrics_every_run_has() -> None:
+    """v0 runs have no person's joint torque: their summary leaves it out instead of failing."""
+    m = {"pos_rmse_mm": 2.0, "ori_rmse_deg": 1.0, "rms_interaction_force": 8.0, "peak_interaction_force": 9.0}
+    rows = {"vdc-nal": {"default": {"per_episode": [m, m]}, "seed0": {"per_episode": [m, m]}}}
+    for r in rows["vdc-nal"].values():
+        r["unstable"] = 0
+    out = wearable.summarise(rows)["vdc-nal"]
+    assert "rms_human_torque" not in out["wearable"] and out["wearable"]["pos_rmse_mm"]["iqm"] == 2.0
+    assert out["improvement_over_paper_pct"]["tracking_j"]["iqm"] == 0.0
+
+
+def test_reports_of_other_settings_are_not_compared() -> None:
+    base = {"env": "ExoArm-v1", "tuning_episodes": {"first_seed": 50000}, "max_saturation": 0.01}
+    reports = {
+        "a": {**base, "trials_per_seed": 100, "seeds": [0, 1, 2]},
+        "b": {**base, "trials_per_seed": 50, "seeds": [0, 1, 2]},
+    }
+    assert "trials_per_seed" in wearable.incomparable(reports)
+    reports["b"]["trials_per_seed"] = 100
+    assert wearable.incomparable(reports) is None
 
 
 def test_two_level_bootstrap_resamples_episodes_too() -> None:
@@ -126,16 +159,22 @@ def test_fronts_then_wearable_end_to_end(tmp_path) -> None:
     argv = ["--seeds", "0", "1", "--trials", "2", "--episodes", "1", "--duration", "0.3", "--storage", storage]
     out = str(tmp_path / "fronts")
     fronts.main(["--family", "vdc-nal", "pd-gravity", *argv, "--out", out, "--no-progress"])
-    fronts.main(["--family", "pd-gravity", *argv, "--trials", "3", "--out", out, "--no-progress"])  # resumes
+    fronts.main(["--family", "vdc-nal", "pd-gravity", *argv, "--trials", "3", "--out", out, "--no-progress"])  # resumes
     rep = json.loads((tmp_path / "fronts" / "pd-gravity.json").read_text())
     for s in ("0", "1"):
         trials = rep["studies"][s]["trials"]
         assert len(trials) == 3
+        params = [json.dumps(t["params"], sort_keys=True) for t in trials]
+        assert len(set(params)) == 3  # the resumed study draws new trials, not the first run's again
         assert trials[0]["params"] == rep["default_params"]  # the default runs first
         for t in trials:  # the constraints are the trial's own saturation and stability
             assert t["constraints"][0] == pytest.approx(t["metrics"]["saturation"] - 0.01)
             assert t["constraints"][1] == t["metrics"]["unstable"]
             assert t["feasible"] == (t["constraints"][0] <= 0 and t["constraints"][1] <= 0)
+    with pytest.raises(SystemExit):  # a resume with other settings would mix trials of two setups
+        fronts.main(["--family", "pd-gravity", *argv, "--trials", "4", "--max-saturation", "0.2", "--out", out])
+    with pytest.raises(SystemExit):  # held-out episodes must not be tuning ones
+        wearable.main(["--fronts", out, "--seed", "50000", "--no-eval", "--out", str(tmp_path / "x")])
     res = wearable.main(["--fronts", out, "--episodes", "2", "--duration", "0.3", "--out", str(tmp_path / "w")])
     vdc = json.loads((tmp_path / "fronts" / "vdc-nal.json").read_text())
     assert res["force_budget_N"] == vdc["studies"]["0"]["trials"][0]["values"][1]
@@ -143,6 +182,5 @@ def test_fronts_then_wearable_end_to_end(tmp_path) -> None:
         assert (tmp_path / "w" / name).stat().st_size > 0
     rows = res["held_out"]["vdc-nal"]
     assert len(rows["default"]["per_episode"]) == 2 and rows["default"]["seeds"] == [0, 1]
-    imp = res["summary"]["vdc-nal"].get("improvement_over_paper_pct")
-    if "seed0" in rows and rows["seed0"]["params"] == rows["default"]["params"]:
-        assert imp["tracking_j"]["iqm"] == pytest.approx(0.0, abs=1e-9)
+    points = json.loads((tmp_path / "w" / "points" / "vdc-nal.json").read_text())["wearable_point"]
+    assert points["controller"] == "vdc-nal" and points["params"] in [r["params"] for r in rows.values()]

@@ -19,6 +19,7 @@ def test_energy_is_equal_on_both_paths(env_id: str) -> None:
     for compiled in (True, False):
         env = gym.make(env_id, compiled=compiled, episode_duration=0.5).unwrapped
         env.reset(seed=11)
+        assert (env.compiled_reason == "") == compiled  # really the two paths
         rng = np.random.default_rng(3)
         e = [env.step(rng.uniform(-1, 1, 7))[4]["energy"] for _ in range(20)]
         totals.append(np.array(e))

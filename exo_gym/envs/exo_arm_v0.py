@@ -39,10 +39,13 @@ DEFAULT_CAMERA_CONFIG: dict[str, Any] = {
 
 
 WEARERS = ("payload", "strapped")
+"""v0: the wearer's arm as payload on the exo links + a force at the handle; v1: strapped in (exo_gym.strapped)."""
 
 CAP_FRACTION = 0.999
-"""A person's torque or force counts as at their cap from this fraction of it on (``info["human_at_cap"]``)."""
-"""v0: the wearer's arm as payload on the exo links + a force at the handle; v1: strapped in (exo_gym.strapped)."""
+"""A person's torque, force or muscle activation counts as at their cap from this fraction of it on
+(``info["human_at_cap"]``)."""
+MUSCLE_RESIDUAL_CAP = 1e-3
+"""N·m: a torque the muscled wearer's muscles cannot make (``muscle_residual``) above this puts them at their cap."""
 STRAPPED_WEARERS = ("strapped", "myoarm")
 """v1's ``human_options["wearer"]``: the torque-driven arm (exo_gym.strapped, the default) or MyoSuite's muscled arm
 (exo_gym.myoarm; needs the optional package myo-sim, and runs on the Python path)."""
@@ -778,7 +781,12 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     def _human_at_cap(self) -> bool:
         """Whether the person acts at their cap in the step's last substep: a strapped wearer's joint torque at their
         strength (``MotorParams.strength``, the actuators' range), the payload wearer's handle force or moment at
-        ``HumanConfig.max_force`` / ``max_torque`` (the metrics' ``human_at_cap``, a fraction of steps)."""
+        ``HumanConfig.max_force`` / ``max_torque``, the muscled wearer's muscles at full activation or short of the
+        torque they are asked for (``MUSCLE_RESIDUAL_CAP``) (the metrics' ``human_at_cap``, a fraction of steps)."""
+        if self._myo_chain is not None:
+            act = self.human.activation(self.data)
+            short = float(np.max(np.abs(self.human.last.residual), initial=0.0))
+            return bool(np.any(act >= CAP_FRACTION) or short > MUSCLE_RESIDUAL_CAP)
         if self._strapped is not None:
             tau = self.data.qfrc_actuator[self._strapped.index.human_dof]
             return bool(np.any(np.abs(tau) >= CAP_FRACTION * self.human.motor.strength))

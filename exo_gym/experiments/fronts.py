@@ -66,28 +66,65 @@ def tracking_j(summary: dict[str, Any]) -> float:
     return float(summary["pos_rmse_mm_mean"] + ORI_WEIGHT_MM_PER_DEG * summary["ori_rmse_deg_mean"])
 
 
-def study_name(family: str, seed: int, prefix: str = "front") -> str:
-    return f"{prefix}-{family}-s{seed}"
+def study_name(family: str, seed: int, prefix: str = "front", env: str = "ExoArm-v1") -> str:
+    """``PREFIX-FAMILY-sSEED`` on ExoArm-v1, ``PREFIX-v0-FAMILY-sSEED`` on ExoArm-v0 (one study per setting)."""
+    return f"{prefix}-{family}-s{seed}" if env == "ExoArm-v1" else f"{prefix}-{env[-2:]}-{family}-s{seed}"
 
 
-def open_front_study(name: str, storage: str, seed: int) -> Any:
-    """Create or join a two-objective study with a seeded multivariate TPE that honours the constraints."""
+def study_config(args: argparse.Namespace, family: str) -> dict[str, Any]:
+    """What a study's trials depend on (kept in the study; a resume with other settings is refused)."""
+    return {
+        "family": family,
+        "env": args.env,
+        "episodes": args.episodes,
+        "tuning_seed": args.tuning_seed,
+        "duration": args.duration,
+        "max_saturation": args.max_saturation,
+    }
+
+
+def sampler_seed(seed: int, finished: int) -> int:
+    """The TPE seed of a run that finds ``finished`` trials: ``seed`` for a new study; a resume draws a fresh stream
+    (else its random start-up trials would repeat the first run's)."""
+    if finished == 0:
+        return int(seed)
+    import numpy as np
+
+    return int(np.random.SeedSequence([int(seed), int(finished)]).generate_state(1)[0])
+
+
+def open_front_study(name: str, storage: str, seed: int, config: dict[str, Any] | None = None) -> tuple[Any, bool]:
+    """Create or join a two-objective study with a seeded multivariate TPE that honours the constraints (it reads
+    the trials' ``set_constraint`` values); ``config`` is kept in the study and a resume must match it."""
     import optuna
 
     if (why := check_storage_url(storage)) is not None:
         raise StorageError(f"--storage {why}")
     if (parent := sqlite_parent(storage)) is not None:
         parent.mkdir(parents=True, exist_ok=True)
-    sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True)  # it reads the trials' set_constraint values
     try:
-        return optuna.create_study(
-            study_name=name, storage=storage, directions=["minimize", "minimize"], sampler=sampler
-        ), True
+        study = optuna.create_study(
+            study_name=name,
+            storage=storage,
+            directions=["minimize", "minimize"],
+            sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True),
+        )
+        if config is not None:
+            study.set_user_attr("config", config)
+        return study, True
     except optuna.exceptions.DuplicatedStudyError:
-        study = optuna.load_study(study_name=name, storage=storage, sampler=sampler)
-        if len(study.directions) != 2:
-            raise StorageError(f"study {name!r} in {storage} is not a two-objective study") from None
-        return study, False
+        study = optuna.load_study(study_name=name, storage=storage)
+    if len(study.directions) != 2:
+        raise StorageError(f"study {name!r} in {storage} is not a two-objective study")
+    before = study.user_attrs.get("config")
+    if config is not None and before is not None and before != config:
+        diff = {k: (before.get(k), v) for k, v in config.items() if before.get(k) != v}
+        raise StorageError(f"study {name!r} in {storage} was made with other settings (was, now): {diff}")
+    if config is not None and before is None:
+        study.set_user_attr("config", config)
+    finished = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
+    study.sampler = optuna.samplers.TPESampler(seed=sampler_seed(seed, finished), multivariate=True)
+    return study, False
 
 
 def evaluate_params(family: str, params: dict[str, float], args: argparse.Namespace, n: int) -> dict[str, Any]:
@@ -113,21 +150,26 @@ def make_objective(family: str, args: argparse.Namespace, n: int) -> Any:
             s = evaluate_params(family, params, args, n)
         j, f = tracking_j(s), float(s["rms_interaction_force"])
         trial.set_user_attr("metrics", {k: s.get(k) for k in METRICS_KEPT})
-        trial.set_constraint(CONSTRAINTS[0], float(s["saturation"]) - args.max_saturation)
-        trial.set_constraint(CONSTRAINTS[1], float(s["unstable"]))
-        if not (math.isfinite(j) and math.isfinite(f)):  # a diverged episode: infeasible, and no NaN for TPE
+        sat = float(s["saturation"])
+        if not (math.isfinite(j) and math.isfinite(f) and math.isfinite(sat)):  # infeasible, and no NaN for TPE
+            trial.set_constraint(CONSTRAINTS[0], 1.0)
+            trial.set_constraint(CONSTRAINTS[1], max(1.0, float(s["unstable"])))
             return 1e6, 1e6
+        trial.set_constraint(CONSTRAINTS[0], sat - args.max_saturation)
+        trial.set_constraint(CONSTRAINTS[1], float(s["unstable"]))
         return j, f
 
     return objective
 
 
-def trial_rows(study: Any) -> list[dict[str, Any]]:
-    """Every complete trial: number, parameters, objectives, constraints, feasibility, the wearer's metrics."""
+def trial_rows(study: Any, limit: int | None = None) -> list[dict[str, Any]]:
+    """The first ``limit`` complete trials (by number; all if None): number, parameters, objectives, constraints,
+    feasibility, the wearer's metrics. A report of a budget holds that budget's trials, however many the study has."""
     import optuna
 
     rows = []
-    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
+    done = sorted(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)), key=lambda t: t.number)
+    for t in done[:limit]:
         c = [float(t.constraints.get(k, 1.0)) for k in CONSTRAINTS]
         rows.append(
             {
@@ -151,10 +193,15 @@ def run_family(args: argparse.Namespace, family: str, n: int = 7) -> dict[str, A
     studies: dict[str, Any] = {}
     t0 = time.time()
     for seed in args.seeds:
-        name = study_name(family, seed, args.prefix)
-        study, created = open_front_study(name, args.storage, seed)
-        if created:
-            study.enqueue_trial(spaces.default_params(family, n))
+        name = study_name(family, seed, args.prefix, args.env)
+        study, _ = open_front_study(name, args.storage, seed, study_config(args, family))
+        default = spaces.default_params(family, n)
+        states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.WAITING)
+        if not any(
+            t.params == default or t.system_attrs.get("fixed_params") == default
+            for t in study.get_trials(deepcopy=False, states=states)
+        ):
+            study.enqueue_trial(default)  # the first trial, or again if a run died during it
         done = len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)))
         todo = max(args.trials - done, 0)
         bar = tqdm(total=args.trials, initial=done, desc=f"{family} seed {seed}", disable=args.no_progress)
@@ -165,7 +212,7 @@ def run_family(args: argparse.Namespace, family: str, n: int = 7) -> dict[str, A
             bar.update(done_now - bar.n)
             todo = args.trials - done_now
         bar.close()
-        studies[str(seed)] = {"study": name, "sampler_seed": seed, "trials": trial_rows(study)}
+        studies[str(seed)] = {"study": name, "sampler_seed": seed, "trials": trial_rows(study, args.trials)}
     return {
         "family": family,
         "env": args.env,

@@ -78,6 +78,16 @@ def load_fronts(folder: str | Path, families: tuple[str, ...] = spaces.FAMILIES)
     return out
 
 
+def incomparable(reports: dict[str, dict[str, Any]]) -> str | None:
+    """Why the families' reports cannot be compared (None if they can): every family must have been searched on
+    the same env and tuning episodes, with the same constraint, trial budget and sampler seeds."""
+    for key in ("env", "tuning_episodes", "max_saturation", "trials_per_seed", "seeds"):
+        values = {f: r[key] for f, r in reports.items()}
+        if len({json.dumps(v, sort_keys=True) for v in values.values()}) != 1:
+            return f"the fronts reports differ in {key}: {values}"
+    return None
+
+
 def default_trial(report: dict[str, Any], seed: str) -> dict[str, Any] | None:
     """The study's trial with the family's default parameters (its first, enqueued trial)."""
     d = report["default_params"]
@@ -214,12 +224,15 @@ def summarise(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for family, runs in rows.items():
         points = [r["per_episode"] for k, r in runs.items() if k != "default"]
+        present = [
+            k for k in METRICS if k == "tracking_j" or all(k in m for r in runs.values() for m in r["per_episode"])
+        ]
         entry: dict[str, Any] = {
-            "default": {k: interval(episode_matrix([runs["default"]["per_episode"]], k)) for k in METRICS},
+            "default": {k: interval(episode_matrix([runs["default"]["per_episode"]], k)) for k in present},
             "unstable": {k: r["unstable"] for k, r in runs.items()},
         }
         if points:
-            entry["wearable"] = {k: interval(episode_matrix(points, k)) for k in METRICS}
+            entry["wearable"] = {k: interval(episode_matrix(points, k)) for k in present}
             if ref is not None:
                 entry["improvement_over_paper_pct"] = {
                     k: interval(improvement(episode_matrix(points, k), episode_matrix([ref], k)[0]))
@@ -294,9 +307,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         budget = args.force_budget if args.force_budget is not None else force_budget(reports)
     except ValueError as exc:
         p.error(str(exc))
-    tuning = {f: r["tuning_episodes"] for f, r in reports.items()}
-    if len({json.dumps(v, sort_keys=True) for v in tuning.values()}) != 1:
-        p.error(f"the fronts reports were tuned on different episodes: {tuning}")
+    if why := incomparable(reports):
+        p.error(why)
+    first = next(iter(reports.values()))["tuning_episodes"]
+    tune = range(first["first_seed"], first["first_seed"] + first["episodes"])
+    if set(tune) & set(range(args.seed, args.seed + args.episodes)):
+        p.error(
+            f"held-out seeds {args.seed}…{args.seed + args.episodes - 1} overlap the tuning episodes "
+            f"{tune.start}…{tune.stop - 1}"
+        )
     chosen = select(reports, budget)
     out = resolve_out(args.out, "wearable")
     result: dict[str, Any] = {
