@@ -311,6 +311,10 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     cfg = json.loads((res / "handle_force" / "results.json").read_text())["config"]
     for key in ("controller", "episodes", "seed", "human", "duration", "backend"):
         assert getattr(hf, key) == cfg[key], key
+    (head1,) = [_parse(x) for x in steps["headline_v1"]]
+    cfg = json.loads((res / "headline_v1" / "results.json").read_text())["config"]
+    for key in ("algo", "env", "timesteps", "episodes", "eval_seed", "eval_freq", "seeds", "interaction_weight"):
+        assert getattr(head1, key) == cfg[key], key
     (head,) = [_parse(x) for x in steps["headline"]]
     cfg = json.loads((res / "headline" / "results.json").read_text())["config"]
     for key in ("algo", "timesteps", "episodes", "eval_seed", "human", "eval_freq", "seeds", "no_scratch", "tuned"):

@@ -572,6 +572,7 @@ SECTIONS = {
     "baseline": ("baseline/results.json", baseline_section),
     "sag": ("sag/results.json", sag_section),
     "paper": ("paper/results.json", paper_section),
+    "headline_v1": ("headline_v1/results.json", headline_section),
     "headline": ("headline/results.json", headline_section),
     "benchmark": ("benchmark.json", benchmark_section),
     "benchmark_myoarm": ("benchmark_myoarm/benchmark.json", benchmark_section),
