@@ -49,7 +49,16 @@ def plot_fronts(reports: dict[str, Any], chosen: dict[str, Any], budget: float, 
             ax.scatter(pts[:, 0], pts[:, 1], s=10, color=c, alpha=0.35, linewidths=0)
         front = np.array([p["values"] for p in chosen[family]["front"]])
         if front.size:
-            ax.step(front[:, 0], front[:, 1], where="post", color=c, lw=1.6, label=f"{family} front")
+            dashed = family.endswith("-robust")  # the robust law's front often lies on the NAL's: keep both visible
+            ax.step(
+                front[:, 0],
+                front[:, 1],
+                where="post",
+                color=c,
+                lw=1.6,
+                ls="--" if dashed else "-",
+                label=f"{family} front",
+            )
         for w in chosen[family]["wearable"].values():
             ax.scatter(*w["values"], marker="*", s=140, color=c, edgecolors="k", linewidths=0.6, zorder=5)
     ax.axhline(budget, color="k", ls="--", lw=1.0, label=f"force budget {budget:.1f} N (paper's gains)")
