@@ -82,7 +82,8 @@ def plot_best_so_far(chosen: dict[str, Any], path: str) -> None:
         c = COLOURS.get(family, None)
         with warnings.catch_warnings():  # a seed with no wearable trial yet is NaN there
             warnings.simplefilter("ignore", RuntimeWarning)
-            ax.plot(x, np.nanmean(m, axis=0), color=c, label=f"{family} ({m.shape[0]} seeds)")
+            ls = "--" if family.endswith("-robust") else "-"  # often on the NAL's curve: keep both visible
+            ax.plot(x, np.nanmean(m, axis=0), color=c, ls=ls, label=f"{family} ({m.shape[0]} seeds)")
             ax.fill_between(x, np.nanmin(m, axis=0), np.nanmax(m, axis=0), color=c, alpha=0.2)
     ax.set_yscale("log")
     ax.set_xlabel("trial")
