@@ -198,9 +198,13 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         f"torque limit: `{ref}` {100 * rows[ref]['saturation']:.1f} %, the residual agents "
         f"{100 * sum(a['saturation'] for a in agents.values()) / len(agents):.1f} % (mean over seeds). Wearable: no "
         "unstable held-out episode (its RMSE would cover a shorter run) and a joint at its torque limit in at most "
-        f"{100 * data.get('max_reference_saturation', 0.05):g} % "
-        "of the substeps; the other tuned rows, which hold the torques at their limits most of the time, are in the "
-        "table below with the agents' standing against them.",
+        f"{100 * data.get('max_reference_saturation', 0.05):g} % of the substeps"
+        + (
+            "; the other tuned rows, which hold the torques at their limits most of the time, are in the table below "
+            "with the agents' standing against them."
+            if any(r.get("saturation", 0.0) > data.get("max_reference_saturation", 0.05) for r in rows.values())
+            else "; every row's standing is in the table below."
+        ),
         "",
         "| against | its position RMSE (mm) | position improvement, IQM (95 % CI) | orientation improvement | "
         "RMS interaction force improvement |",
