@@ -176,7 +176,12 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         f", {'gains of ' + _gains_source(data) if data.get('base_gains') else 'paper gains'}), "
         f"{cfg['timesteps']} agent steps (100 Hz) each, training seeds {', '.join(map(str, seeds))}; "
         f"{cfg['episodes']} held-out episodes (seeds {cfg['eval_seed']}…), human `{cfg['human']}`; training "
-        f"{sum(walls) / 60:.0f} min of process time in all (two at a time); from `{source}`.",
+        + (
+            f"{sum(walls) / 60:.0f} min of process time in all (two at a time)"
+            if sum(walls) >= 30.0
+            else "time not summed (the runs were resumed; each run's config.json has its last start's)"
+        )
+        + f"; from `{source}`.",
     ]
     if data.get("timesteps_default") and cfg["timesteps"] < data["timesteps_default"]:
         lines[-1] += (
@@ -215,8 +220,8 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} | {force} |")
     lines += [
         "",
-        "Performance profile: `results/headline/performance_profile.png`; learning curves: "
-        "`results/headline/learning_curves.png`. "
+        f"Performance profile: `{Path(source).parent}/performance_profile.png`; learning curves: "
+        f"`{Path(source).parent}/learning_curves.png`. "
         + (
             "Two-level bootstrap: seeds and episodes resampled"
             if "bootstrap" in data["claim"]["pos"]
