@@ -18,11 +18,11 @@ from pathlib import Path
 SECTIONS = (
     "baseline_v1",
     "soak_v1",
-    "myoarm",
     "soak_myoarm",
     "fronts",
     "wearable",
     "headline_v1",
+    "myoarm",
     "baseline",
     "sag",
     "paper",
@@ -47,6 +47,9 @@ TUNING_STUDIES: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 """(target, extra options) of every tuning report in results/tuning/."""
 
+
+MYOARM_AGENT_SEED = 1
+"""The residual agent of the muscled wearer's row (d): the headline_v1 seed with the lowest held-out J."""
 
 FRONT_FAMILIES = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
 """The families of the wearer's benchmark (one fronts report each, one SQLite storage each)."""
@@ -76,7 +79,18 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "--no-progress",
             ],
         ],
-        "myoarm": [["myoarm-effort", "--episodes", "4", "--out", f"{results}/myoarm", "--no-progress"]],
+        "myoarm": [
+            [
+                "myoarm-effort",
+                "--episodes",
+                "4",
+                "--agent",
+                f"{results}/headline_v1/runs/seed{MYOARM_AGENT_SEED}/sbx-sac_residual",
+                "--out",
+                f"{results}/myoarm",
+                "--no-progress",
+            ]
+        ],
         "soak_myoarm": [
             [
                 "soak",

@@ -344,6 +344,7 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     (effort,) = [_parse(x) for x in steps["myoarm"]]
     cfg = json.loads((res / "myoarm" / "results.json").read_text())["config"]
     assert (effort.episodes, effort.duration, effort.seed) == (cfg["episodes"], cfg["duration"], cfg["seed"])
+    assert effort.agent == cfg["agent"]
     (soak_m,) = [_parse(x) for x in steps["soak_myoarm"]]
     cfg = json.loads((res / "soak_v1" / "myoarm.json").read_text())["config"]
     for key in ("episodes", "intent", "actions", "law", "duration", "seed", "wearer"):

@@ -559,6 +559,15 @@ def myoarm_section(data: dict[str, Any], source: str, results_dir: Path) -> list
             + " | ".join(f"{r['interaction'][c]['rms_force']:.1f}" for c in couplings)
             + f" | {r['rms_human_torque']:.2f} | {_pm(r, 'pos_rmse_mm')} |"
         )
+    for label, a in (data.get("agents") or {}).items():
+        kw = a.get("env_kwargs", {})
+        lines += [
+            "",
+            f"`{label}`: a residual agent of `{a.get('env_id')}` on its own base, "
+            f"`{kw.get('controller', 'its default')}`"
+            + (" at the gains it was trained on" if kw.get("controller_kwargs") else "")
+            + ", with this wearer (trained with the torque-driven one).",
+        ]
     base, other = rows.get("exo at zero torque"), [k for k in rows if k != "exo at zero torque"]
     if base is not None and other:
         lines += [
