@@ -79,18 +79,6 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "--no-progress",
             ],
         ],
-        "myoarm": [
-            [
-                "myoarm-effort",
-                "--episodes",
-                "4",
-                "--agent",
-                f"{results}/headline_v1/runs/seed{MYOARM_AGENT_SEED}/sbx-sac_residual",
-                "--out",
-                f"{results}/myoarm",
-                "--no-progress",
-            ]
-        ],
         "soak_myoarm": [
             [
                 "soak",
@@ -98,6 +86,13 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "ExoArm-v1",
                 "--wearer",
                 "myoarm",
+                "--intent",
+                "follow",
+                "lead",
+                "reach",
+                "random",
+                "relaxed",
+                "spastic",
                 "--law",
                 "nal-robust",
                 "--episodes",
@@ -166,6 +161,18 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "--out",
                 f"{results}/headline_v1",
                 "--force",
+                "--no-progress",
+            ]
+        ],
+        "myoarm": [
+            [
+                "myoarm-effort",
+                "--episodes",
+                "4",
+                "--agent",
+                f"{results}/headline_v1/runs/seed{MYOARM_AGENT_SEED}/sbx-sac_residual",
+                "--out",
+                f"{results}/myoarm",
                 "--no-progress",
             ]
         ],

@@ -197,7 +197,7 @@ def test_the_headline_sets_the_base_at_the_agents_gains_beside_the_agent(tmp_pat
     assert rows["vdc-nal (base gains)"]["pos_rmse_mm_mean"] != rows["vdc-nal"]["pos_rmse_mm_mean"]
     res = rows["residual-sac"]["pos_rmse_mm_mean"]
     base = rows["vdc-nal (base gains)"]["pos_rmse_mm_mean"]
-    assert data["residual_vs_base_pos_rmse_change_pct"] == pytest.approx(100 * (res - base) / base)
+    assert data["residual_vs_base_pos_rmse_improvement_pct"] == pytest.approx(100 * (base - res) / base)
 
 
 def test_the_seeds_headline_reads_both_report_layouts_and_claims_against_the_base(tmp_path: Path, capsys) -> None:
