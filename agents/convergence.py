@@ -110,3 +110,16 @@ def flat_report_of_run(run_dir: str | Path, criterion: FlatCriterion | None = No
     """``FlatCriterion.report`` of a training run's saved learning curve."""
     t, r = curve_of_run(run_dir)
     return (criterion or FlatCriterion()).report(t.tolist(), r.tolist())
+
+
+def add_flat_options(p: Any, stop_help: str) -> None:
+    """The flattening options of a training command (``exo-gym train``, ``exo-gym headline``): ``--stop-when-flat``
+    (with the command's own help), ``--flat-pct`` and ``--flat-evals`` (defaults ``FLAT_PCT``, ``FLAT_EVALS``)."""
+    p.add_argument("--stop-when-flat", action="store_true", help=stop_help)
+    p.add_argument(
+        "--flat-pct",
+        type=float,
+        default=FLAT_PCT,
+        help="flat: the best periodic-evaluation mean return improved by less than this many %% over ...",
+    )
+    p.add_argument("--flat-evals", type=int, default=FLAT_EVALS, help="... the last this many evaluations")

@@ -24,7 +24,7 @@ import numpy as np
 
 from agents.algorithms import ALGOS
 from agents.config import DEFAULT_BASE, env_id_of
-from agents.convergence import FLAT_EVALS, FLAT_PCT
+from agents.convergence import add_flat_options
 from controllers.registry import CONTROLLER_NAMES
 from exo_gym.experiments.statistics import improvement_pct
 
@@ -129,19 +129,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="every agent's reward weight of the interaction-force term (interaction_force_weight, >= 0; None: "
         "the env's default, 0)",
     )
-    p.add_argument(
-        "--stop-when-flat",
-        action="store_true",
-        help="each agent stops training once its learning curve is flat (--flat-pct, --flat-evals; at most "
-        "--timesteps)",
+    add_flat_options(
+        p,
+        "each agent stops training once its learning curve is flat (--flat-pct, --flat-evals; at most --timesteps)",
     )
-    p.add_argument(
-        "--flat-pct",
-        type=float,
-        default=FLAT_PCT,
-        help="flat: the best periodic-evaluation mean return improved by less than this many %% over ...",
-    )
-    p.add_argument("--flat-evals", type=int, default=FLAT_EVALS, help="... the last this many evaluations")
     p.add_argument("--seed", type=int, default=0, help="training seed (models and training episodes)")
     p.add_argument("--episodes", type=int, default=6, help="held-out evaluation episodes per row")
     p.add_argument("--eval-seed", type=int, default=0, help="first held-out evaluation seed (the baseline's first)")

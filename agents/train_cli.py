@@ -9,6 +9,7 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
+from agents.convergence import FLAT_EVALS, FLAT_PCT, add_flat_options  # noqa: F401  (re-exported, tested equal)
 from controllers.registry import CONTROLLER_NAMES
 
 if TYPE_CHECKING:
@@ -55,8 +56,6 @@ BASES = (*CONTROLLER_NAMES, "none")
 """``agents.config.BASES`` (tested equal), from the controller registry, which imports no torch."""
 DEFAULT_BASE = "vdc-nal-robust"
 """``agents.config.DEFAULT_BASE`` (tested equal)."""
-FLAT_PCT, FLAT_EVALS = 1.0, 5
-"""``agents.convergence.FLAT_PCT`` and ``FLAT_EVALS`` (tested equal)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -108,18 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="weight of the reward's interaction-force term (the env's interaction_force_weight, >= 0: the step's "
         "mean-square exo-person force in (10 N)^2; None: the env's default, 0)",
     )
-    p.add_argument(
-        "--stop-when-flat",
-        action="store_true",
-        help="stop training once the learning curve is flat (see --flat-pct, --flat-evals; agents.convergence)",
+    add_flat_options(
+        p,
+        "stop training once the learning curve is flat (see --flat-pct, --flat-evals; agents.convergence)",
     )
-    p.add_argument(
-        "--flat-pct",
-        type=float,
-        default=FLAT_PCT,
-        help="flat: the best periodic-evaluation mean return improved by less than this many %% over ...",
-    )
-    p.add_argument("--flat-evals", type=int, default=FLAT_EVALS, help="... the last this many evaluations")
     p.add_argument("--timesteps", type=int, default=None, help="total env steps (None: the YAML's n_timesteps)")
     p.add_argument("--seed", type=int, default=0, help="training seed (model and training episodes)")
     p.add_argument("--n-envs", type=int, default=None, help="parallel training envs (None: the YAML's n_envs or 1)")
