@@ -78,7 +78,7 @@ def evaluate_baseline_cli(argv: Sequence[str] | None = None) -> int:
 def generalise(argv: Sequence[str] | None = None) -> int:
     """``exo-gym generalise`` / ``scripts/generalise.py``: every ``--agent`` loaded (and checked) before any
     evaluation, then ``exo_gym.experiments.generalisation.run``."""
-    from exo_gym.experiments.generalisation import agent_label, build_parser, run
+    from exo_gym.experiments.generalisation import agent_label, build_parser, prepare, run
 
     parser, args = _parse_checked(build_parser, argv, "generalisation")
     agents = {}
@@ -87,6 +87,10 @@ def generalise(argv: Sequence[str] | None = None) -> int:
             agents[agent_label(run_dir)] = load_agent(run_dir, trust=args.trust)
         except ValueError as exc:
             parser.error(f"--agent {run_dir}: {exc}")
+    try:
+        prepare(args, agents)  # the conditions of the agents' wearer and the --tuned points, before any episode
+    except ValueError as exc:
+        parser.error(str(exc))
     run(args, agents)
     return 0
 

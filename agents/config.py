@@ -66,6 +66,7 @@ class TrainConfig:
     allow_partial_resume: bool = False  # resume even if the VecNormalize statistics or the replay buffer are missing
     keep_checkpoints: int = 2  # newest checkpoint models kept (the replay buffer only with the newest)
     hyperparams: str | None = None  # YAML path; None: the bundled file for the env
+    hyperparams_overrides: dict[str, Any] = field(default_factory=dict)  # replace the YAML's (e.g. tuned values)
     eval_freq: int = 5000  # env steps between evaluations (total over all envs)
     eval_episodes: int = 3
     checkpoint_freq: int = 10000

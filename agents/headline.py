@@ -121,6 +121,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="the base's gains as a JSON object; its keys replace those of --base-gains (None: the gains of "
         "--base-gains, else the default ones)",
     )
+    p.add_argument(
+        "--agent-tuning",
+        default=None,
+        metavar="FILE",
+        help="the residual agents' residual scale and hyperparameters from a residual-sac tuning report (exo-gym tune "
+        "--target residual-sac; its --algo and env must be this headline's); the scratch agents keep the YAML's "
+        "(None: the env's residual scale and the YAML's hyperparameters)",
+    )
     p.add_argument("--timesteps", type=int, default=40000, help="training env steps of each agent")
     p.add_argument(
         "--interaction-weight",
@@ -209,6 +217,14 @@ def resolve_base(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     args.base = gains.controller if gains is not None else (args.base or DEFAULT_BASE)
     args.base_kwargs = None if gains is None else gains.kwargs
     args.base_gains_record = None if gains is None else gains.record()
+    args.agent_tuning_record = None
+    if getattr(args, "agent_tuning", None) is not None:
+        from agents.tuning import read_agent_tuning
+
+        try:
+            args.agent_tuning_record = read_agent_tuning(args.agent_tuning, args.algo, agent_env(args)).record()
+        except ValueError as exc:
+            p.error(str(exc))
 
 
 def check_runs_base(p: argparse.ArgumentParser, args: argparse.Namespace, residual_runs: list[Path]) -> None:
@@ -238,7 +254,13 @@ def agent_env_kwargs(args: argparse.Namespace) -> dict:
 def base_env_kwargs(args: argparse.Namespace) -> dict:
     """The env kwargs of the residual agents: ``agent_env_kwargs`` and the base's gains."""
     gains = {} if args.base_kwargs is None else {"controller_kwargs": args.base_kwargs}
-    return {**agent_env_kwargs(args), **gains}
+    tuned = (getattr(args, "agent_tuning_record", None) or {}).get("env_kwargs", {})
+    return {**agent_env_kwargs(args), **gains, **tuned}
+
+
+def residual_overrides(args: argparse.Namespace) -> dict:
+    """The residual agents' hyperparameters that replace the YAML's (``--agent-tuning``; none without it)."""
+    return dict((getattr(args, "agent_tuning_record", None) or {}).get("hyperparams", {}))
 
 
 def flat_options(args: argparse.Namespace) -> dict:
@@ -297,6 +319,7 @@ def main(argv: list[str] | None = None) -> int:
                 out=str(run),
                 eval_freq=args.eval_freq,
                 env_kwargs=base_env_kwargs(args) if base != "none" else agent_env_kwargs(args),
+                hyperparams_overrides=residual_overrides(args) if base != "none" else {},
                 progress_bar=(i == 0 and not args.no_progress),
                 **flat_options(args),
                 force=args.force,
@@ -309,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
 
         for c in configs:  # a bad budget (e.g. below learning_starts) fails here, not in a worker
             try:
-                check_hyperparams_file(c.env_id, c.algo, c.hyperparams, c.timesteps, c.n_envs)
+                check_hyperparams_file(c.env_id, c.algo, c.hyperparams, c.timesteps, c.n_envs, c.hyperparams_overrides)
             except ValueError as exc:
                 p.error(str(exc))
         # one process per agent (2 cores); one progress bar on the terminal

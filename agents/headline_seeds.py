@@ -132,14 +132,10 @@ def improvement_scores(agents: dict[int, dict[str, Any]], ref: dict[str, Any], k
 
 
 def interval(scores: np.ndarray, seed: int = 0) -> dict[str, Any]:
-    from exo_gym.experiments.statistics import iqm, two_level_bootstrap_ci
+    from exo_gym.experiments.statistics import iqm_interval
 
-    est, lo, hi = two_level_bootstrap_ci(scores, iqm, reps=5000, confidence=0.95, seed=seed)
     return {
-        "iqm": est,
-        "ci95": [lo, hi],
-        "bootstrap": "two-level: seeds and episodes resampled",
-        "mean": float(np.mean(scores)),
+        **iqm_interval(scores, seed, reps=5000),
         "per_seed_mean": np.mean(scores, axis=1).tolist(),
         "scores": scores.tolist(),
     }
@@ -182,6 +178,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         check_runs_base,
         flat_options,
         learning_curves,
+        residual_overrides,
     )
     from agents.rundir import MARKER, holds_run
 
@@ -217,6 +214,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                 out=str(d),
                 eval_freq=args.eval_freq,
                 env_kwargs=base_env_kwargs(args) if kind == "residual" else agent_env_kwargs(args),
+                hyperparams_overrides=residual_overrides(args) if kind == "residual" else {},
                 progress_bar=False,
                 **flat_options(args),
                 force=args.force,
@@ -230,7 +228,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         ]
         for c in configs:
             try:
-                check_hyperparams_file(c.env_id, c.algo, c.hyperparams, c.timesteps, c.n_envs)
+                check_hyperparams_file(c.env_id, c.algo, c.hyperparams, c.timesteps, c.n_envs, c.hyperparams_overrides)
             except ValueError as exc:
                 p.error(str(exc))
         with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
@@ -252,7 +250,8 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         (agents if kind == "residual" else scratch)[s] = r
         if kind == "residual":
             run_summary = json.loads((d / "config.json").read_text())
-            train_s[s] = float(run_summary.get("train_wall_s", float("nan")))
+            total = run_summary.get("train_wall_s_total", run_summary.get("train_wall_s"))
+            train_s[s] = float("nan") if total is None else float(total)  # over every session of the run
             curves[s] = {"num_timesteps": run_summary.get("num_timesteps"), **(run_summary.get("learning_curve") or {})}
     candidates = reference_candidates(rows)
     if getattr(args, "reference", None):
@@ -287,6 +286,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         "claim": improvement[reference],
         "base_row": base_row_label(args) if base_row_label(args) in rows else args.base,
         "base_gains": getattr(args, "base_gains_record", None),
+        "agent_tuning": getattr(args, "agent_tuning_record", None),
         "claim_vs_base": improvement.get(base_row_label(args), improvement.get(args.base)),
         "improvement_vs": improvement,
         "residual_pos_rmse_mm": interval(pooled),

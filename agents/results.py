@@ -22,6 +22,9 @@ SECTIONS = (
     "fronts",
     "wearable",
     "headline_v1",
+    "residual_tuning",
+    "headline_v1_tuned",
+    "generalisation_v1",
     "myoarm",
     "baseline",
     "sag",
@@ -53,6 +56,35 @@ MYOARM_AGENT_SEED = 1
 
 FRONT_FAMILIES = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
 """The families of the wearer's benchmark (one fronts report each, one SQLite storage each)."""
+
+HEADLINE_SEEDS = ("0", "1", "2", "3", "4")
+"""The residual agents' training seeds of the wearer's headline."""
+
+RESIDUAL_STUDY = "residual-sbx-sac-v1"
+"""The study of the residual agent's residual scale and SBX SAC hyperparameters (results/residual_tuning/)."""
+
+RESIDUAL_TUNING_SETTINGS = (
+    "--target",
+    "residual-sac",
+    "--study",
+    RESIDUAL_STUDY,
+    "--algo",
+    "sbx-sac",
+    "--interaction-weight",
+    "0.01",
+    "--timesteps",
+    "12000",
+    "--eval-every",
+    "3000",
+    "--episodes",
+    "3",
+    "--duration",
+    "10",
+)
+"""Every worker of that study: 12 000 training steps per trial, J on 3 tuning episodes every 3000 steps."""
+
+RESIDUAL_WORKERS = (("0", "16"), ("1", "16"))
+"""(sampler seed, trials) of the study's two workers (they may run at the same time, on one storage)."""
 
 FRONTS_SETTINGS = ("--seeds", "0", "1", "2", "--trials", "100", "--episodes", "3", "--duration", "10")
 """The budget of every family's search in results/fronts/: 3 sampler seeds × 100 trials × 3 tuning episodes."""
@@ -161,6 +193,72 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "--out",
                 f"{results}/headline_v1",
                 "--force",
+                "--no-progress",
+            ]
+        ],
+        "residual_tuning": [
+            [
+                "tune",
+                *RESIDUAL_TUNING_SETTINGS,
+                "--base-gains",
+                f"{results}/wearable/points/vdc-nal.json",
+                "--storage",
+                f"{storage.rsplit('/', 1)[0]}/residual-tuning.db",
+                "--seed",
+                seed,
+                "--trials",
+                trials,
+                *(["--no-report"] if k < len(RESIDUAL_WORKERS) else ["--eval-episodes", "6"]),
+                "--out",
+                f"{results}/residual_tuning",
+                "--no-progress",
+            ]
+            for k, (seed, trials) in enumerate([*RESIDUAL_WORKERS, ("0", "0")])
+        ],
+        "headline_v1_tuned": [
+            [
+                "headline",
+                "--env",
+                "ExoArm-v1",
+                "--algo",
+                "sbx-sac",
+                "--seeds",
+                *HEADLINE_SEEDS,
+                "--no-scratch",
+                "--timesteps",
+                "40000",
+                "--stop-when-flat",
+                "--eval-freq",
+                "3000",
+                "--episodes",
+                "30",
+                "--interaction-weight",
+                "0.01",
+                "--base-gains",
+                f"{results}/wearable/points/vdc-nal.json",
+                "--agent-tuning",
+                f"{results}/residual_tuning/{RESIDUAL_STUDY}.json",
+                "--tuned",
+                f"{results}/wearable/points",
+                "--out",
+                f"{results}/headline_v1_tuned",
+                "--force",
+                "--no-progress",
+            ]
+        ],
+        "generalisation_v1": [
+            [
+                "generalise",
+                "--agent",
+                *(f"{results}/headline_v1_tuned/runs/seed{s}/sbx-sac_residual" for s in HEADLINE_SEEDS),
+                "--controllers",
+                "vdc-nal",
+                "--tuned",
+                f"{results}/wearable/points",
+                "--episodes",
+                "10",
+                "--out",
+                f"{results}/generalisation_v1",
                 "--no-progress",
             ]
         ],

@@ -167,6 +167,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="scale of the residual torque (None: the env's default; not with --base none)",
     )
+    p.add_argument(
+        "--agent-tuning",
+        default=None,
+        metavar="FILE",
+        help="the residual scale and hyperparameters of a residual-sac tuning report (exo-gym tune --target "
+        "residual-sac); --residual-scale and --learning-starts still win",
+    )
     p.add_argument("--controller", default=None, help="the old spelling of --base CONTROLLER")
     p.add_argument(
         "--xml-file",
@@ -258,9 +265,23 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
                 f"of --timesteps {args.timesteps}, so that the run learns (--learning-starts N sets it)",
                 file=sys.stderr,
             )
+    overrides: dict = {}
+    if args.agent_tuning is not None:
+        if args.base == "none":
+            p.error("--agent-tuning tunes a residual agent; it needs a controller under it, not --base none")
+        from agents.config import env_id_of
+        from agents.tuning import read_agent_tuning
+
+        try:
+            tuned = read_agent_tuning(args.agent_tuning, args.algo, env_id_of(args.base, (args.env or "v1")[-2:]))
+        except ValueError as exc:
+            p.error(str(exc))
+        env_kwargs = {**tuned.env_kwargs, **env_kwargs}  # an explicit --residual-scale wins
+        overrides = dict(tuned.hyperparams)
     try:
         cfg = TrainConfig(
             algo=args.algo,
+            hyperparams_overrides=overrides,
             base=args.base,
             timesteps=args.timesteps,
             seed=args.seed,

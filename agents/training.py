@@ -140,6 +140,17 @@ def _tensorboard_dir(out: Path) -> str | None:
     return str(out / "tb")
 
 
+def _earlier_train_wall(out: Path) -> float | None:
+    """The training wall time of the run's earlier sessions (config.json's ``train_wall_s_total``, or
+    ``train_wall_s`` of a run that predates it); None when the last session ended without writing it."""
+    try:
+        before = json.loads((out / "config.json").read_text())
+    except (OSError, ValueError):
+        return None
+    total = before.get("train_wall_s_total", before.get("train_wall_s") if before.get("resumed_from") is None else None)
+    return float(total) if isinstance(total, int | float) else None
+
+
 def _resume_point(out: Path, cfg: TrainConfig, normalize: bool, off_policy: bool, n_envs: int) -> CheckpointSet:
     """The checkpoint set to resume from, after checking the earlier run matches and nothing is missing."""
     previous = out / "config.json"
@@ -230,7 +241,9 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
     from stable_baselines3.common.vec_env import VecNormalize
 
-    overrides = {} if cfg.learning_starts is None else {"learning_starts": cfg.learning_starts}
+    overrides = {**cfg.hyperparams_overrides}
+    if cfg.learning_starts is not None:
+        overrides["learning_starts"] = cfg.learning_starts
     hp = check_hyperparams_file(cfg.env_id, cfg.algo, cfg.hyperparams, cfg.timesteps, cfg.n_envs, overrides)
     hp_as_given = dict(hp)
     out = run.path
@@ -248,6 +261,7 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
         warn(f"eval_freq {cfg.eval_freq} > the run's {total} steps: evaluating every {eval_freq} steps instead")
 
     ckpt = _resume_point(out, cfg, normalize, off_policy, n_envs) if run.mode == "resume" else None
+    wall_before = _earlier_train_wall(out) if ckpt is not None else 0.0
     manifest = run.start()
     run_config = {**asdict(cfg), "out": str(out), "n_envs": n_envs, "eval_freq": eval_freq, "run_id": manifest.run_id}
     if ckpt is None:
@@ -370,6 +384,8 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
         "resumed_from": None if ckpt is None else int(ckpt.steps),
         "checkpoint": None if last is None else str(last.path),
         "train_wall_s": train_s,
+        # over every session of the run; None when an earlier session was stopped before it wrote its time
+        "train_wall_s_total": None if wall_before is None else wall_before + train_s,
         "training_reset_seeds": reset_seeds,
         "normalize": normalize,
         "model": str(out / "model.zip"),

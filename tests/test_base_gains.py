@@ -291,3 +291,50 @@ def test_the_headline_resume_option_is_checked_and_named(tmp_path: Path, capsys)
     with pytest.raises(SystemExit):
         main(["--seeds", "0", "--no-scratch", "--out", str(out), "--no-progress"])
     assert "pass --resume to continue it" in capsys.readouterr().err
+
+
+def _agent_tuning(tmp_path: Path, algo: str = "sac") -> Path:
+    path = tmp_path / "residual-sac.json"
+    path.write_text(
+        json.dumps(
+            {
+                "target": "residual-sac",
+                "algo": algo,
+                "env_id": "ExoArmResidual-v1",
+                "best_feasible": True,
+                "best_params": {"residual_scale": 0.04, "learning_rate": 2e-4, "gamma": 0.9, "tau": 0.01},
+            }
+        )
+    )
+    return path
+
+
+def test_the_headline_takes_the_residual_scale_and_hyperparameters_of_a_residual_tuning(tmp_path: Path, capsys):
+    from agents.headline import agent_env_kwargs, base_env_kwargs, build_parser, main, residual_overrides, resolve_base
+
+    p = build_parser()
+    args = p.parse_args(["--agent-tuning", str(_agent_tuning(tmp_path))])
+    resolve_base(p, args)
+    assert base_env_kwargs(args)["residual_scale"] == 0.04  # the residual agents' env
+    assert "residual_scale" not in agent_env_kwargs(args)  # not the scratch agents'
+    assert residual_overrides(args) == {"learning_rate": 2e-4, "gamma": 0.9, "tau": 0.01}
+    with pytest.raises(SystemExit):
+        main(["--algo", "td3", "--agent-tuning", str(_agent_tuning(tmp_path)), "--out", str(tmp_path / "h")])
+    assert "tuned for --algo sac, not td3" in capsys.readouterr().err
+
+
+def test_a_run_on_a_residual_tuning_trains_with_its_values(tmp_path: Path) -> None:
+    """What the report says acts: the model's rates and the env's residual scale; they are saved in config.json."""
+    from agents.loading import load_agent
+
+    rc, out = _train(tmp_path, "--agent-tuning", str(_agent_tuning(tmp_path)))
+    assert rc == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["config"]["hyperparams_overrides"] == {"learning_rate": 2e-4, "gamma": 0.9, "tau": 0.01}
+    assert config["hyperparams"]["gamma"] == 0.9 and config["hyperparams"]["tau"] == 0.01
+    agent = load_agent(out)
+    assert agent.env_kwargs["residual_scale"] == 0.04
+    assert (agent.model.gamma, agent.model.tau) == (0.9, 0.01)
+    env = gym.make(agent.env_id, **agent.env_kwargs).unwrapped
+    np.testing.assert_allclose(env._action_scale, 0.04 * env.torque_limits)
+    env.close()

@@ -236,10 +236,9 @@ def _parse(line: list[str]):
     """The parsed arguments of one recipe line, with the command's own parser (nothing runs)."""
     name, argv = line[0], line[1:]
     if name == "tune":
-        from agents.tuning import TARGETS
-        from exo_gym.experiments.tuning import build_parser
+        from agents.tuning import build_parser
 
-        return build_parser(TARGETS).parse_args(argv)
+        return build_parser().parse_args(argv)
     module = {
         "evaluate": "exo_gym.experiments.evaluation",
         "reproduce": "exo_gym.experiments.reproduction",

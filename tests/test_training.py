@@ -53,6 +53,8 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
     assert min(second["training_reset_seeds"]) >= TRAIN_SEED_OFFSET
     assert not set(second["training_reset_seeds"]) & set(first["training_reset_seeds"])  # no replay on resume
     assert second["num_timesteps"] >= 256
+    # the run's training time is over both sessions
+    assert second["train_wall_s_total"] == pytest.approx(first["train_wall_s"] + second["train_wall_s"])
     agent = load_agent(out)
     assert agent.model.num_timesteps == second["num_timesteps"]
     if algo != "ppo":

@@ -88,18 +88,20 @@ def test_tuning_episodes_must_not_overlap_the_held_out_ones(capsys):
     assert "overlap the held-out seeds" in capsys.readouterr().err
 
 
-def _tiny_sac_args(**kw):
-    from agents.tuning import TARGETS
+def _tiny_sac_args(*extra: str, **kw):
+    """The residual-sac target's arguments, parsed and checked as ``exo-gym tune`` does (the base's gains resolved)."""
+    from agents.tuning import TARGETS, add_residual_arguments, check_residual_arguments
 
-    args = tuning.build_parser(TARGETS).parse_args(
-        ["--target", "residual-sac", "--timesteps", "200", "--eval-every", "100", *TINY]
-    )
+    p = tuning.build_parser(TARGETS)
+    add_residual_arguments(p)
+    args = p.parse_args(["--target", "residual-sac", "--timesteps", "200", "--eval-every", "100", *TINY, *extra])
+    check_residual_arguments(p, args)
     vars(args).update(kw)
     return args
 
 
 def test_residual_sac_reports_every_evaluation_and_is_pruned_by_the_pruner():
-    from agents.tuning import sac_objective
+    from agents.tuning import CONSTRAINTS, sac_objective
 
     args = _tiny_sac_args()
     kept = optuna.create_study(pruner=optuna.pruners.NopPruner(), sampler=optuna.samplers.TPESampler(seed=0))
@@ -108,12 +110,104 @@ def test_residual_sac_reports_every_evaluation_and_is_pruned_by_the_pruner():
     assert t.state == optuna.trial.TrialState.COMPLETE
     assert sorted(t.intermediate_values) == [100, 200]
     assert t.value == t.intermediate_values[200]
+    assert sorted(t.constraints) == sorted(CONSTRAINTS)  # the force budget and saturation, as Optuna constraints
     # a pruner whose threshold every J exceeds stops the trial at its first report
     pruned = optuna.create_study(pruner=optuna.pruners.ThresholdPruner(upper=0.0))
     pruned.optimize(sac_objective(args), n_trials=1)
     t = pruned.trials[0]
     assert t.state == optuna.trial.TrialState.PRUNED
     assert sorted(t.intermediate_values) == [100]
+
+
+def test_residual_sac_trains_on_the_wearers_env_over_the_given_base_at_the_sampled_scale(tmp_path):
+    """What a trial samples is what acts: the residual scale reaches the env, the rates the model; the base is the
+    one of --base-gains with its gains; the force constraint is the agent's force minus the base alone's."""
+    from agents.tuning import base_summary, constraint_values, force_budget, train_sac
+
+    gains = {"wearable_point": {"controller": "pd-gravity", "controller_kwargs": {"kp": 222.0, "zeta": 0.9}}}
+    (tmp_path / "point.json").write_text(json.dumps(gains))
+    args = _tiny_sac_args("--base-gains", str(tmp_path / "point.json"), "--interaction-weight", "0.02")
+    params = {"residual_scale": 0.037, "learning_rate": 1.1e-4, "gamma": 0.83, "tau": 0.007}
+    agent, history, last = train_sac(params, args)
+    assert agent.env_id == "ExoArmResidual-v1" and len(history) == 2
+    env = agent.model.get_env().venv.envs[0].unwrapped
+    np.testing.assert_allclose(env._action_scale, 0.037 * env.torque_limits)
+    assert env.controller_name == "pd-gravity" and np.all(env.controller.kp == 222.0)
+    assert 0.02 in env.config.reward_weights.values()
+    m = agent.model
+    assert (m.gamma, m.tau) == (0.83, 0.007) and m.learning_rate == pytest.approx(1.1e-4)
+    # the budget is the paper's gains alone (zero residual) on the same episodes, as the wearable points'; the
+    # classical evaluation of those gains on those episodes gives the same force
+    budget, paper = force_budget(args)
+    assert paper is not None and budget == base_summary(args, paper=True)["rms_interaction_force"]
+    paper_gains = tuning.DEFAULT_GAINS["vdc-nal"]
+    same = tuning.evaluate_gains("vdc-nal", paper_gains, 1, args.tuning_seed, args.duration, "intent")
+    assert budget == pytest.approx(same["rms_interaction_force"], rel=1e-9)
+    assert base_summary(args)["rms_interaction_force"] != budget  # the base (PD) is another controller
+    c = constraint_values(last, budget, 0.01)
+    assert c[0] == pytest.approx(last["rms_interaction_force"] - budget)
+    sat = np.mean([e["saturation"] for e in last["per_episode"]])
+    assert c[1] == pytest.approx(sat - 0.01)
+
+
+def test_the_best_residual_trial_is_the_feasible_one_of_lowest_j():
+    from agents.tuning import CONSTRAINTS, best_feasible
+
+    def objective(trial):
+        x = trial.suggest_float("x", 0.0, 1.0)
+        trial.set_constraint(CONSTRAINTS[0], 1.0 if x < 0.5 else -1.0)  # the low J's press too hard
+        trial.set_constraint(CONSTRAINTS[1], -1.0)
+        return x
+
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    study.optimize(objective, n_trials=20)
+    best, feasible = best_feasible(study)
+    assert feasible and best.value == min(t.value for t in study.trials if t.value >= 0.5)
+    assert best.number == study.best_trial.number  # as Optuna's own best of a constrained study
+    never = optuna.create_study()
+    never.optimize(lambda t: (t.set_constraint(CONSTRAINTS[0], 1.0), t.suggest_float("x", 0, 1))[1], n_trials=3)
+    best, feasible = best_feasible(never)
+    assert not feasible and best.value == min(t.value for t in never.trials)
+
+
+def test_agent_tuning_reports_are_checked_and_split_into_env_and_algorithm(tmp_path):
+    from agents.tuning import read_agent_tuning
+
+    report = {
+        "target": "residual-sac",
+        "algo": "sbx-sac",
+        "env_id": "ExoArmResidual-v1",
+        "best_feasible": True,
+        "best_params": {"residual_scale": 0.05, "learning_rate": 2e-4, "gamma": 0.9, "tau": 0.01},
+    }
+    f = tmp_path / "r.json"
+    f.write_text(json.dumps(report))
+    t = read_agent_tuning(str(f), "sbx-sac", "ExoArmResidual-v1")
+    assert t.env_kwargs == {"residual_scale": 0.05}
+    assert t.hyperparams == {"learning_rate": 2e-4, "gamma": 0.9, "tau": 0.01}
+    with pytest.raises(ValueError, match="tuned for --algo sbx-sac, not sac"):
+        read_agent_tuning(str(f), "sac", "ExoArmResidual-v1")
+    with pytest.raises(ValueError, match="tuned on ExoArmResidual-v1, this run trains on ExoArmResidual-v0"):
+        read_agent_tuning(str(f), "sbx-sac", "ExoArmResidual-v0")
+    for bad, why in (
+        ({**report, "target": "vdc-nal"}, "not a residual-sac tuning report"),
+        ({**report, "best_params": {"batch_size": 64}}, "not one of"),
+        ({**report, "best_params": {"gamma": 1.5}}, "outside the search space"),
+    ):
+        f.write_text(json.dumps(bad))
+        with pytest.raises(ValueError, match=why):
+            read_agent_tuning(str(f), "sbx-sac", "ExoArmResidual-v1")
+    f.write_text("{")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        read_agent_tuning(str(f), "sbx-sac", "ExoArmResidual-v1")
+
+
+def test_residual_options_belong_to_the_residual_target(capsys):
+    from agents.tuning import main
+
+    with pytest.raises(SystemExit):
+        main(["--target", "vdc-nal", "--interaction-weight", "0.1", "--trials", "0"])
+    assert "--interaction-weight are options of --target residual-sac, not of vdc-nal" in capsys.readouterr().err
 
 
 # ---- PostgreSQL: a throwaway cluster, two workers on one study -------------------------------------------------

@@ -18,6 +18,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from exo_gym.experiments.generalisation import improvement_over
 from exo_gym.experiments.reporting import COUPLING_LABELS
 from exo_gym.experiments.statistics import improvement_pct
@@ -169,19 +171,22 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
     rows = dict(data["rows"])
     agents = data["agents"]
     walls = [w for w in data["train_wall_s_per_seed"].values() if w == w]
+    all_walls = len(walls) == len(data["train_wall_s_per_seed"])
     pooled = data["residual_pos_rmse_mm"]
     base = data.get("base_row") or "vdc-nal-robust"
     lines = [
         f"{cfg['algo'].upper()} residual agents on {_residual_env(cfg)} (base `{base}`"
         f", {'gains of ' + _gains_source(data) if data.get('base_gains') else 'paper gains'}), "
-        f"{cfg['timesteps']} agent steps (100 Hz) each, training seeds {', '.join(map(str, seeds))}; "
+        + _steps_text(data)
+        + f", training seeds {', '.join(map(str, seeds))}; "
         f"{cfg['episodes']} held-out episodes (seeds {cfg['eval_seed']}…), human `{cfg['human']}`; training "
         + (
             f"{sum(walls) / 60:.0f} min of process time in all (two at a time)"
-            if sum(walls) >= 30.0
+            if all_walls and sum(walls) >= 30.0
             else "time not summed (the runs were resumed; each run's config.json has its last start's)"
         )
-        + f"; from `{source}`.",
+        + f"; from `{source}`."
+        + _agent_tuning_text(data),
     ]
     if data.get("timesteps_default") and cfg["timesteps"] < data["timesteps_default"]:
         lines[-1] += (
@@ -294,6 +299,99 @@ def generalisation_section(data: dict[str, Any], source: str, results_dir: Path)
     return lines
 
 
+def residual_tuning_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The residual agent's residual scale and SAC hyperparameters (agents/tuning.py, target residual-sac)."""
+    cfg, space = data["config"], data["search_space"]
+    lines = [
+        f"`{data['env_id']}`, {data['algo']} over `{data['base']['controller']}`"
+        + (f" at the gains of `{data['base']['sources'][0].split(' ', 1)[-1]}`" if data["base"].get("sources") else "")
+        + f", reward interaction weight {data['interaction_weight']}. {data['n_trials']} trials ({data['n_complete']} "
+        f"complete, {data['n_pruned']} pruned by the median pruner, {data['n_feasible']} feasible) of "
+        f"{cfg['timesteps']} training steps; each scored every {cfg['eval_every']} steps by J on {cfg['episodes']} "
+        f"tuning episodes of {cfg['duration']:g} s (seeds {cfg['tuning_seed']}…); the value is the last "
+        f"evaluation's J. Constraints: RMS interaction force ≤ {data['force_budget_n']:.2f} N "
+        f"({data['force_budget_source']}) and saturation ≤ 1 %. The base alone on the same episodes: J "
+        f"{data['base_tuning_j']:.3f}, RMS interaction force {data['base_tuning_force_n']:.2f} N. "
+        f"Best{'' if data.get('best_feasible', True) else ' (no trial feasible: the lowest J of all)'}: trial "
+        f"{data['best_trial']}, J {data['best_value']:.3f} (the default's: "
+        + ("–" if data.get("default_value") is None else f"{data['default_value']:.3f}")
+        + f"). From `{source}`.",
+        "",
+        "| parameter | range (log) | default | tuned |",
+        "|---|---|---|---|",
+    ]
+    for k, (lo, hi, log) in space.items():
+        lines.append(
+            f"| {k} | {lo:g} … {hi:g}{' (log)' if log else ''} | {data['default_params'][k]:.3g} | "
+            f"{data['best_params'][k]:.3g} |"
+        )
+    ho = data["held_out"]
+    lines += [
+        "",
+        f"A fresh agent of each, trained {cfg['timesteps']} steps, on {ho['tuned']['episodes']} held-out episodes "
+        f"(seeds {cfg['eval_seed']}…):",
+        "",
+        "| agent | position RMSE (mm) | orientation RMSE (deg) | RMS interaction force (N) | saturation | unstable |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label in ("default", "tuned"):
+        s = ho[label]
+        sat = float(np.mean([m["saturation"] for m in s["per_episode"]]))
+        force = s.get("rms_interaction_force", float("nan"))
+        lines.append(
+            f"| {label} | {s['pos_rmse_mm_mean']:.3f} ± {s['pos_rmse_mm_std']:.3f} | {s['ori_rmse_deg_mean']:.3f} | "
+            f"{force:.2f} | {100 * sat:.2f} % | {s['unstable']}/{s['episodes']} |"
+        )
+    return lines
+
+
+def generalisation_v1_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """Residual agents and every family's wearable point on people the agents were not trained with."""
+    cfg, agents = data["config"], data["agents"]
+    first = next(iter(data["results"].values()))
+    others = [k for k in first if k not in agents]
+    base = data.get("agents_base_row")
+    lines = [
+        f"`{data['env_id']}`, {len(agents)} residual agents ({', '.join(agents)}); {cfg['episodes']} held-out "
+        f"episodes (seeds {cfg['seed']}…) per condition, the same for every row. Cells: position RMSE (mm) / RMS "
+        "interaction force over all couplings (N), mean over episodes (the agents: over agents and episodes). "
+        f"Improvement of the agents over their base (`{base}`) and over the paper's gains (`vdc-nal`): IQM [95 % CI, "
+        f"two-level bootstrap over agents and episodes], positive = the agents are better. From `{source}`.",
+        "",
+        "| person | "
+        + " | ".join(f"`{k}`" for k in others)
+        + " | agents | position vs base | force vs base | position vs paper gains | force vs paper gains |",
+        "|---|" + "---|" * (len(others) + 5),
+    ]
+
+    def pct(c: dict[str, Any] | None) -> str:
+        if not c or c.get("iqm") is None:
+            return "–"
+        return f"{c['iqm']:+.1f} % [{c['ci95'][0]:+.1f}, {c['ci95'][1]:+.1f}]"
+
+    for label, rows in data["results"].items():
+        cells = []
+        for k in others:
+            r = rows[k]
+            cells.append(
+                f"{r['pos_rmse_mm_mean']:.2f} / {r.get('rms_interaction_force', float('nan')):.1f}"
+                + (f" ({r['unstable']} unstable)" if r["unstable"] else "")
+            )
+        pos = np.mean([rows[a]["pos_rmse_mm_mean"] for a in agents])
+        force = np.sqrt(np.mean([rows[a].get("rms_interaction_force", float("nan")) ** 2 for a in agents]))
+        unstable = sum(rows[a]["unstable"] for a in agents)
+        imp = data["improvement"][label]
+        vs_base, vs_paper = imp.get(base, {}), imp.get("vdc-nal", {})
+        lines.append(
+            f"| {label} | "
+            + " | ".join(cells)
+            + f" | {pos:.2f} / {force:.1f}{f' ({unstable} unstable)' if unstable else ''} | "
+            f"{pct(vs_base.get('pos'))} | {pct(vs_base.get('force'))} | {pct(vs_paper.get('pos'))} | "
+            f"{pct(vs_paper.get('force'))} |"
+        )
+    return lines
+
+
 def handle_force_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     """VDC with and without the measured handle wrench (exo_gym/experiments/handle_force.py)."""
     cfg, paper = data["config"], data["paper_hardware"]
@@ -334,6 +432,31 @@ def handle_force_section(data: dict[str, Any], source: str, results_dir: Path) -
         f"at the handle, which VDC ignores at ᵀ⁷F_r = 0. {price}",
     ]
     return lines
+
+
+def _steps_text(data: dict[str, Any]) -> str:
+    """How long the headline's agents trained: a fixed budget, or until their learning curves were flat."""
+    cfg = data["config"]
+    if not cfg.get("stop_when_flat"):
+        return f"{cfg['timesteps']} agent steps (100 Hz) each"
+    curves = data.get("learning_curve_per_seed") or {}
+    steps = [c.get("num_timesteps") for c in curves.values()]
+    stopped = sum(bool(c.get("stopped_when_flat")) for c in curves.values())
+    criterion = next((c.get("criterion") for c in curves.values() if c.get("criterion")), "flat")
+    return (
+        f"trained until the learning curve was flat ({criterion}) or {cfg['timesteps']} agent steps (100 Hz): "
+        f"{stopped} of {len(curves)} stopped flat, at {', '.join(str(s) for s in steps)} steps"
+    )
+
+
+def _agent_tuning_text(data: dict[str, Any]) -> str:
+    """The residual scale and hyperparameters the agents took from a residual-sac tuning report, if any."""
+    t = data.get("agent_tuning")
+    if not t:
+        return ""
+    values = {**t["env_kwargs"], **t["hyperparams"]}
+    shown = ", ".join(f"{k} {v:.3g}" for k, v in values.items())
+    return f" Residual scale and hyperparameters tuned on tuning episodes (`{t['source']}`): {shown}."
 
 
 def headline_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
@@ -597,6 +720,9 @@ SECTIONS = {
     "soak": ("soak/robust_resist.json", soak_section),
     "tuning": ("tuning/vdc-nal.json", tuning_section),
     "generalisation": ("generalisation/results.json", generalisation_section),
+    "residual_tuning": ("residual_tuning/residual-sbx-sac-v1.json", residual_tuning_section),
+    "headline_v1_tuned": ("headline_v1_tuned/results.json", headline_section),
+    "generalisation_v1": ("generalisation_v1/results.json", generalisation_v1_section),
     "handle_force": ("handle_force/results.json", handle_force_section),
 }
 

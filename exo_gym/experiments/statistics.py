@@ -13,6 +13,8 @@ which keeps every task in every replicate, as rliable's ``StratifiedBootstrap`` 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
@@ -91,6 +93,20 @@ def two_level_bootstrap_ci(
         return x[np.ix_(rng.integers(0, runs, size=runs), rng.integers(0, tasks, size=tasks))]
 
     return _bootstrap(scores, statistic, reps, confidence, seed, resample)
+
+
+def iqm_interval(x: np.ndarray, seed: int = 0, reps: int = 2000) -> dict[str, Any]:
+    """IQM of a (runs, episodes) matrix with its 95 % two-level bootstrap interval (``two_level_bootstrap_ci``),
+    and the plain mean; every value None when ``x`` holds a non-finite score."""
+    x = np.asarray(x, dtype=float)
+    if not np.all(np.isfinite(x)):
+        return {"iqm": None, "ci95": [None, None], "mean": None, "bootstrap": TWO_LEVEL}
+    est, lo, hi = two_level_bootstrap_ci(x, iqm, reps=reps, confidence=0.95, seed=seed)
+    return {"iqm": est, "ci95": [lo, hi], "mean": float(np.mean(x)), "bootstrap": TWO_LEVEL}
+
+
+TWO_LEVEL = "two-level: seeds and episodes resampled"
+"""How ``iqm_interval``'s bootstrap resamples."""
 
 
 def performance_profile(scores: np.ndarray, thresholds: np.ndarray) -> np.ndarray:

@@ -317,7 +317,7 @@ def build_parser(targets: Mapping[str, Target] | None = None) -> argparse.Argume
         "--env",
         choices=("ExoArm-v1", "ExoArm-v0"),
         default="ExoArm-v1",
-        help="the wearer of a classical target's episodes: v1 strapped in, v0 the payload",
+        help="the wearer of the episodes: v1 strapped in, v0 the payload (residual-sac: that version's residual env)",
     )
     p.add_argument("--trials", type=int, default=30, help="trials this worker runs (0: only report the best)")
     p.add_argument("--study", default=None, help="study name, and the report's file name (default: the target)")
@@ -408,8 +408,9 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
     )
     if args.no_report or not done:
         return None
-    best = study.best_trial
-    print(f"best trial {best.number}: J = {best.value:.3f}, {best.params}")
+    best, feasible = target.extra["best"](study) if "best" in target.extra else (study.best_trial, True)
+    note = "" if feasible else " (no trial is feasible)"
+    print(f"best trial {best.number}{note}: J = {best.value:.3f}, {best.params}")
     t1 = time.time()
     tuned = target.evaluate(best.params, args)
     default = target.evaluate(target.default, args)
@@ -432,11 +433,12 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
                 else target.extra.get("space", {})
             ).items()
         },
-        "config": {k: v for k, v in vars(args).items() if k != "storage"},
+        "config": {k: v for k, v in vars(args).items() if k not in ("storage", "base_gains_resolved")},
         "n_trials": len(study.trials),
         "n_complete": len(done),
         "n_pruned": sum(t.state == optuna.trial.TrialState.PRUNED for t in study.trials),
         "best_trial": best.number,
+        "best_feasible": feasible,
         "best_value": best.value,
         "best_params": best.params,
         "default_params": target.default,
@@ -447,6 +449,7 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
         "tune_wall_s_this_run": tune_s,
         "eval_wall_s": time.time() - t1,
         "trials": trial_records(study),
+        **(target.extra["report"](study, args) if "report" in target.extra else {}),
     }
     out = resolve_out(args.out, "tuning") / f"{name}.json"
     write_json(str(out), report)
@@ -465,11 +468,21 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
     return report
 
 
-def main(argv: list[str] | None = None, targets: Mapping[str, Target] | None = None) -> dict[str, Any] | None:
-    """``scripts/tune.py`` (``agents.tuning.main`` passes the targets with ``residual-sac`` added)."""
+def main(
+    argv: list[str] | None = None,
+    targets: Mapping[str, Target] | None = None,
+    extend: Callable[[argparse.ArgumentParser], None] | None = None,
+    check: Callable[[argparse.ArgumentParser, argparse.Namespace], None] | None = None,
+) -> dict[str, Any] | None:
+    """``scripts/tune.py`` (``agents.tuning.main`` passes the targets with ``residual-sac`` added, and its
+    options: ``extend`` adds them to the parser, ``check`` checks them)."""
     p = build_parser(targets)
+    if extend is not None:
+        extend(p)
     args = p.parse_args(argv)
     check_args(p, args)
+    if check is not None:
+        check(p, args)
     try:
         return run(args, targets)
     except StorageError as exc:

@@ -170,13 +170,13 @@ def episode_matrix(rows: list[list[dict[str, float]]], key: str) -> np.ndarray:
 
 
 def interval(x: np.ndarray, seed: int = 0) -> dict[str, Any]:
-    """IQM and its 95 % two-level bootstrap interval of a (runs, episodes) matrix, and the plain mean."""
-    from exo_gym.experiments.statistics import iqm, two_level_bootstrap_ci
+    """IQM and its 95 % two-level bootstrap interval of a (runs, episodes) matrix, and the plain mean
+    (``statistics.iqm_interval``)."""
+    from exo_gym.experiments.statistics import iqm_interval
 
-    if not np.all(np.isfinite(x)):
-        return {"iqm": None, "ci95": [None, None], "mean": None}
-    est, lo, hi = two_level_bootstrap_ci(x, iqm, reps=2000, confidence=0.95, seed=seed)
-    return {"iqm": est, "ci95": [lo, hi], "mean": float(np.mean(x))}
+    out = iqm_interval(x, seed)
+    out.pop("bootstrap")
+    return out
 
 
 def improvement(candidate: np.ndarray, reference: np.ndarray) -> np.ndarray:
