@@ -223,6 +223,8 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
     for k, v in data["improvement_vs"].items():
         force = _ci(v["force"]) if "force" in v else "–"
         lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} | {force} |")
+    if "force" in data["claim"]:
+        lines += ["", _answer(ref, data["claim"])]
     lines += [
         "",
         f"Performance profile: `{Path(source).parent}/performance_profile.png`; learning curves: "
@@ -432,6 +434,25 @@ def handle_force_section(data: dict[str, Any], source: str, results_dir: Path) -
         f"at the handle, which VDC ignores at ᵀ⁷F_r = 0. {price}",
     ]
     return lines
+
+
+def _verdict(c: dict[str, Any]) -> str:
+    """What a 95 % interval of an improvement says: better, worse, or no difference shown."""
+    lo, hi = c["ci95"]
+    if lo > 0:
+        return "improves"
+    if hi < 0:
+        return "worsens"
+    return "does not change (the interval includes 0)"
+
+
+def _answer(ref: str, claim: dict[str, Any]) -> str:
+    """The headline's answer in one sentence, read from the intervals of its claim."""
+    return (
+        f"**Answer: residual RL {_verdict(claim['pos'])} the best wearable classical controller (`{ref}`) on "
+        f"tracking, {_ci(claim['pos'])} on position RMSE, and {_verdict(claim['force'])} it on interaction force, "
+        f"{_ci(claim['force'])} on the RMS force of all couplings.**"
+    )
 
 
 def _steps_text(data: dict[str, Any]) -> str:
