@@ -297,9 +297,48 @@ def report_extra(study: Any, args: argparse.Namespace) -> dict[str, Any]:
         "base_tuning_force_n": float(base["rms_interaction_force"]),
         "n_feasible": len(feasible),
         "trial_constraints": {t.number: [float(t.constraints.get(c, 1.0)) for c in CONSTRAINTS] for t in done},
+        "trial_forces": {t.number: t.user_attrs.get("rms_interaction_force") for t in done},
         "env_params": list(ENV_PARAMS),
         "pruner": "optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=1)",
     }
+
+
+def plot_trials(report: Mapping[str, Any], path: str) -> None:
+    """``path`` (PNG): every trial's J by trial number (feasible filled, infeasible open, pruned at its last
+    evaluation as a cross) with the base alone's J, and every complete trial's RMS interaction force against the
+    budget."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    cons, forces = report.get("trial_constraints", {}), report.get("trial_forces", {})
+    for t in report["trials"]:
+        n = t["number"]
+        if t["state"] == "COMPLETE":
+            ok = all(v <= 0 for v in cons.get(str(n), cons.get(n, [1.0])))
+            a.plot(n, t["value"], "o", color="C0", mfc="C0" if ok else "none")
+            f = forces.get(str(n), forces.get(n))
+            if f is not None:
+                b.plot(n, f, "o", color="C1", mfc="C1" if ok else "none")
+        elif t["state"] == "PRUNED" and t["intermediate"]:
+            a.plot(n, list(t["intermediate"].values())[-1], "x", color="C3")
+    if report.get("base_tuning_j") is not None:
+        a.axhline(report["base_tuning_j"], color="k", ls="--", lw=1, label="base alone")
+    a.plot([], [], "o", color="C0", label="feasible")
+    a.plot([], [], "o", color="C0", mfc="none", label="infeasible")
+    a.plot([], [], "x", color="C3", label="pruned (last evaluation)")
+    a.set(xlabel="trial", ylabel="tracking J on the tuning episodes", title=f"{report['study']}: J")
+    a.legend(fontsize=8)
+    b.axhline(report["force_budget_n"], color="k", ls="--", lw=1, label="force budget")
+    if report.get("base_tuning_force_n") is not None:
+        b.axhline(report["base_tuning_force_n"], color="0.5", ls=":", lw=1, label="base alone")
+    b.set(xlabel="trial", ylabel="RMS interaction force (N)", title="force of the complete trials")
+    b.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 TARGETS: dict[str, classical.Target] = {
@@ -310,7 +349,7 @@ TARGETS: dict[str, classical.Target] = {
         SAC_DEFAULT,
         sac_held_out,
         describe=f"residual scale and SAC hyperparameters {sorted(SAC_SPACE)}",
-        extra={"space": SAC_SPACE, "best": best_feasible, "report": report_extra},
+        extra={"space": SAC_SPACE, "best": best_feasible, "report": report_extra, "plot": plot_trials},
     ),
 }
 """Every target ``scripts/tune.py`` offers."""

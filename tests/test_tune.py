@@ -409,3 +409,23 @@ def test_workers_starting_one_new_study_together_run_the_default_trial_once(tmp_
     trials = optuna.load_study(study_name="together", storage=storage).get_trials(deepcopy=False)
     assert len(trials) == 3
     assert [t.params for t in trials].count(tuning.DEFAULT_GAINS["pd-gravity"]) == 1
+
+
+def test_the_residual_report_holds_the_constraints_budget_and_plot(tmp_path, monkeypatch):
+    from agents.tuning import CONSTRAINTS, main
+
+    monkeypatch.chdir(tmp_path)
+    argv = ["--target", "residual-sac", "--timesteps", "200", "--eval-every", "100", *TINY, "--trials", "2"]
+    report = main([*argv, "--interaction-weight", "0.01", "--out", str(tmp_path / "out"), "--no-progress"])
+    assert (tmp_path / "out" / "residual-sac.png").stat().st_size > 0
+    assert report["env_id"] == "ExoArmResidual-v1" and report["constraints"] == list(CONSTRAINTS)
+    cons = report["trial_constraints"]
+    feasible = [n for n, c in cons.items() if all(v <= 0 for v in c)]
+    assert report["n_feasible"] == len(feasible)
+    assert report["best_feasible"] == bool(feasible)
+    if feasible:
+        assert report["best_trial"] in feasible
+    saved = json.loads((tmp_path / "out" / "residual-sac.json").read_text())
+    assert saved["force_budget_n"] == report["force_budget_n"] > 0
+    for n, force in saved["trial_forces"].items():  # the force constraint is the trial's force minus the budget
+        assert saved["trial_constraints"][n][0] == pytest.approx(force - saved["force_budget_n"])

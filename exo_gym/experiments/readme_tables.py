@@ -319,7 +319,7 @@ def residual_tuning_section(data: dict[str, Any], source: str, results_dir: Path
         + ("–" if data.get("default_value") is None else f"{data['default_value']:.3f}")
         + f"). From `{source}`.",
         "",
-        "| parameter | range (log) | default | tuned |",
+        "| parameter | range | default | tuned |",
         "|---|---|---|---|",
     ]
     for k, (lo, hi, log) in space.items():

@@ -26,6 +26,7 @@ of workers on any number of machines join the same study (Optuna's own mechanism
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import re
 import time
@@ -453,6 +454,9 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
     }
     out = resolve_out(args.out, "tuning") / f"{name}.json"
     write_json(str(out), report)
+    if "plot" in target.extra:
+        target.extra["plot"](json.loads(out.read_text()), str(out.with_suffix(".png")))
+        print(f"wrote {out.with_suffix('.png')}")
     for label, s in (("default", default), ("tuned", tuned)):
         print(
             f"held-out {label:8s}: {s['pos_rmse_mm_mean']:.2f} ± {s['pos_rmse_mm_std']:.2f} mm, "
@@ -460,8 +464,6 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
         )
     print(f"wrote {out}")
     if getattr(args, "json", False):
-        import json
-
         from exo_gym.experiments.reporting import json_default
 
         print(json.dumps(report, indent=2, default=json_default))
