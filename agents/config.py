@@ -114,6 +114,7 @@ class TrainConfig:
                 )
             self.version = before
             self.env_kwargs = resumed_env_kwargs(self)
+            self.hyperparams_overrides = resumed_overrides(self)
         if self.version is None:
             self.version = "v1"
         if self.timesteps is not None and self.timesteps < 1:
@@ -149,6 +150,11 @@ def resumed_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         return cfg.env_kwargs  # no run yet (agents.training names an unreadable config.json)
     merged = dict(before)
     for key, value in cfg.env_kwargs.items():
+        if key in RESUME_FIXED and key not in before:
+            raise ValueError(
+                f"--resume: the run in {cfg.out} trains at the env's default {key}; it cannot continue with "
+                f"{key}={as_json(value)!r:.200} (leave the option out, or start a new run)"
+            )
         if key in before and as_json(value) != as_json(before[key]):
             raise ValueError(
                 f"--resume: the run in {cfg.out} trains with {key}={as_json(before[key])!r:.200}; it cannot continue "
@@ -156,6 +162,27 @@ def resumed_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
             )
         merged[key] = value
     return merged
+
+
+RESUME_FIXED = ("residual_scale",)
+"""Env kwargs a resume may not add to a run made without them (the policy was trained at the default)."""
+
+
+def resumed_overrides(cfg: TrainConfig) -> dict[str, Any]:
+    """A resume keeps the run's hyperparameter overrides (config.json's; the saved model holds their values): none
+    given takes the run's; other ones are refused (a ValueError naming them)."""
+    path = Path(str(cfg.out)) / "config.json"
+    try:
+        before = json.loads(path.read_text())["config"].get("hyperparams_overrides") or {}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return cfg.hyperparams_overrides
+    if cfg.hyperparams_overrides and as_json(cfg.hyperparams_overrides) != as_json(before):
+        raise ValueError(
+            f"--resume: the run in {cfg.out} trains with the hyperparameters {as_json(before)!r:.200} over its YAML; "
+            f"it cannot continue with {as_json(cfg.hyperparams_overrides)!r:.200} (the saved model keeps its own: "
+            "leave --agent-tuning out, or start a new run)"
+        )
+    return dict(before)
 
 
 def recorded_version(cfg: TrainConfig) -> str:

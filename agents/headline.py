@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -225,6 +226,12 @@ def resolve_base(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
             args.agent_tuning_record = read_agent_tuning(args.agent_tuning, args.algo, agent_env(args)).record()
         except ValueError as exc:
             p.error(str(exc))
+        if not args.agent_tuning_record["feasible"]:
+            print(
+                f"note: --agent-tuning {args.agent_tuning}: no trial met the constraints; its values are those of the "
+                "lowest J of all trials",
+                file=sys.stderr,
+            )
 
 
 def check_runs_base(p: argparse.ArgumentParser, args: argparse.Namespace, residual_runs: list[Path]) -> None:
@@ -232,11 +239,21 @@ def check_runs_base(p: argparse.ArgumentParser, args: argparse.Namespace, residu
     config.json says so), else the table would set an agent beside a base it was not trained on."""
     from agents.base_gains import as_json
 
+    tuned = getattr(args, "agent_tuning_record", None) or {}
     for run in residual_runs:
         try:
-            env_kwargs = json.loads((run / "config.json").read_text())["config"].get("env_kwargs") or {}
+            config = json.loads((run / "config.json").read_text())["config"]
+            env_kwargs = config.get("env_kwargs") or {}
         except (OSError, ValueError, KeyError, TypeError):
             continue  # load_agent names an unreadable run
+        was = (env_kwargs.get("residual_scale"), as_json(config.get("hyperparams_overrides") or {}))
+        now = ((tuned.get("env_kwargs") or {}).get("residual_scale"), as_json(tuned.get("hyperparams") or {}))
+        if was != now:
+            p.error(
+                f"--skip-train: {run} was trained with residual_scale {was[0]} and hyperparameters {was[1]!r:.120}, "
+                f"not {now[0]} and {now[1]!r:.120} of --agent-tuning {args.agent_tuning}: give its --agent-tuning "
+                "(or none), or retrain"
+            )
         trained = (env_kwargs.get("controller", args.base), as_json(env_kwargs.get("controller_kwargs")))
         if trained != (args.base, as_json(args.base_kwargs)):
             p.error(

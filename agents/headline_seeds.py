@@ -250,7 +250,10 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         (agents if kind == "residual" else scratch)[s] = r
         if kind == "residual":
             run_summary = json.loads((d / "config.json").read_text())
-            total = run_summary.get("train_wall_s_total", run_summary.get("train_wall_s"))
+            total = run_summary.get(
+                "train_wall_s_total",
+                run_summary.get("train_wall_s") if run_summary.get("resumed_from") is None else None,
+            )
             train_s[s] = float("nan") if total is None else float(total)  # over every session of the run
             curves[s] = {"num_timesteps": run_summary.get("num_timesteps"), **(run_summary.get("learning_curve") or {})}
     candidates = reference_candidates(rows)

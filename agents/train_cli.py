@@ -272,10 +272,17 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
         from agents.config import env_id_of
         from agents.tuning import read_agent_tuning
 
+        version = (args.env or "v1")[-2:]
+        if args.env is None and args.resume:  # a resume continues on the run's own version
+            from agents.config import TrainConfig, recorded_version
+
+            version = recorded_version(TrainConfig(base=args.base, out=args.out))
         try:
-            tuned = read_agent_tuning(args.agent_tuning, args.algo, env_id_of(args.base, (args.env or "v1")[-2:]))
+            tuned = read_agent_tuning(args.agent_tuning, args.algo, env_id_of(args.base, version))
         except ValueError as exc:
             p.error(str(exc))
+        if not tuned.feasible:
+            print(f"note: --agent-tuning {args.agent_tuning}: no trial met the constraints", file=sys.stderr)
         env_kwargs = {**tuned.env_kwargs, **env_kwargs}  # an explicit --residual-scale wins
         overrides = dict(tuned.hyperparams)
     try:

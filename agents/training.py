@@ -147,6 +147,8 @@ def _earlier_train_wall(out: Path) -> float | None:
         before = json.loads((out / "config.json").read_text())
     except (OSError, ValueError):
         return None
+    if before.get("status") == "training":  # the last session ended without writing its summary (killed)
+        return None
     total = before.get("train_wall_s_total", before.get("train_wall_s") if before.get("resumed_from") is None else None)
     return float(total) if isinstance(total, int | float) else None
 
@@ -269,6 +271,13 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
             out / "config.json",
             json.dumps({"config": run_config, "env_id": cfg.env_id, "status": "training"}, indent=2, default=str),
         )
+    else:  # the earlier summary stays, marked as a session in progress (a kill then leaves the total unknown)
+        try:
+            earlier = json.loads((out / "config.json").read_text())
+        except (OSError, ValueError):
+            earlier = {"config": run_config, "env_id": cfg.env_id}
+        earlier.update(status="training", train_wall_s_total=None)
+        atomic_write_text(out / "config.json", json.dumps(earlier, indent=2, default=str))
     monitor = out / "monitor"
     monitor.mkdir(exist_ok=True)
     if ckpt is not None:

@@ -212,7 +212,12 @@ def constraint_values(summary: Mapping[str, Any], budget: float, max_saturation:
     force = float(summary.get("rms_interaction_force", math.inf))
     sat = float(np.mean([m["saturation"] for m in summary["per_episode"]]))
     unstable = float(summary.get("unstable", 0))
-    return [force - budget + unstable, sat - max_saturation + unstable]
+    values = [force - budget + unstable, sat - max_saturation + unstable]
+    return [v if math.isfinite(v) else INFEASIBLE for v in values]  # Optuna refuses NaN: a failed episode
+
+
+INFEASIBLE = 1e9
+"""The constraint value of a measurement that is not finite (an episode that failed before its first step)."""
 
 
 def force_budget(args: argparse.Namespace) -> tuple[float, dict[str, Any] | None]:
@@ -232,15 +237,16 @@ def sac_objective(args: argparse.Namespace):
         params = {k: trial.suggest_float(k, lo, hi, log=log) for k, (lo, hi, log) in SAC_SPACE.items()}
         try:
             _, history, last = train_sac(params, args, trial)
+            values = constraint_values(last, budget, max_sat)
         except Exception:
             for name in CONSTRAINTS:
                 trial.set_constraint(name, 1.0)
             raise
-        values = constraint_values(last, budget, max_sat)
         for name, v in zip(CONSTRAINTS, values, strict=True):
             trial.set_constraint(name, v)
-        trial.set_user_attr("rms_interaction_force", float(last["rms_interaction_force"]))
-        trial.set_user_attr("pos_rmse_mm", float(last["pos_rmse_mm_mean"]))
+        for key, attr in (("rms_interaction_force", "rms_interaction_force"), ("pos_rmse_mm_mean", "pos_rmse_mm")):
+            v = float(last.get(key, math.nan))
+            trial.set_user_attr(attr, v if math.isfinite(v) else None)
         return history[-1][1]
 
     return objective
@@ -271,6 +277,32 @@ def best_feasible(study: Any) -> tuple[Any, bool]:
     return min(pool, key=lambda t: t.value), bool(ok)
 
 
+def study_config(args: argparse.Namespace) -> dict[str, Any]:
+    """What every trial of one ``residual-sac`` study must share (kept in the study; a worker with other settings
+    is refused): the env, algorithm, base and its gains, reward weight, budget and the trial's schedule."""
+    from agents.base_gains import as_json
+
+    gains = getattr(args, "base_gains_resolved", None)
+    return as_json(
+        {
+            "env_id": residual_env_id(args.env),
+            "algo": args.algo,
+            "base": base_env_kwargs(args)["controller"],
+            "controller_kwargs": None if gains is None else gains.kwargs,
+            "interaction_weight": args.interaction_weight,
+            "force_budget": getattr(args, "force_budget", None),
+            "max_saturation": classical_max_saturation(args),
+            "timesteps": args.timesteps,
+            "eval_every": args.eval_every,
+            "episodes": args.episodes,
+            "tuning_seed": args.tuning_seed,
+            "duration": args.duration,
+            "human": args.human,
+            "space": {k: list(v) for k, v in SAC_SPACE.items()},
+        }
+    )
+
+
 def report_extra(study: Any, args: argparse.Namespace) -> dict[str, Any]:
     """What the ``residual-sac`` report adds: the constraints, the budget, the feasible trials, the env and base."""
     import optuna
@@ -299,6 +331,8 @@ def report_extra(study: Any, args: argparse.Namespace) -> dict[str, Any]:
         "trial_constraints": {t.number: [float(t.constraints.get(c, 1.0)) for c in CONSTRAINTS] for t in done},
         "trial_forces": {t.number: t.user_attrs.get("rms_interaction_force") for t in done},
         "env_params": list(ENV_PARAMS),
+        "objective": f"J of the last evaluation (every {args.eval_every} steps) on the tuning episodes, no penalty: "
+        "the constraints judge force and saturation",
         "pruner": "optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=1)",
     }
 
@@ -349,7 +383,13 @@ TARGETS: dict[str, classical.Target] = {
         SAC_DEFAULT,
         sac_held_out,
         describe=f"residual scale and SAC hyperparameters {sorted(SAC_SPACE)}",
-        extra={"space": SAC_SPACE, "best": best_feasible, "report": report_extra, "plot": plot_trials},
+        extra={
+            "space": SAC_SPACE,
+            "best": best_feasible,
+            "report": report_extra,
+            "plot": plot_trials,
+            "study_config": study_config,
+        },
     ),
 }
 """Every target ``scripts/tune.py`` offers."""

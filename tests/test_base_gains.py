@@ -338,3 +338,34 @@ def test_a_run_on_a_residual_tuning_trains_with_its_values(tmp_path: Path) -> No
     env = gym.make(agent.env_id, **agent.env_kwargs).unwrapped
     np.testing.assert_allclose(env._action_scale, 0.04 * env.torque_limits)
     env.close()
+
+
+def test_a_resume_keeps_the_runs_residual_scale_and_hyperparameters(tmp_path: Path) -> None:
+    """A run trained at the env's residual scale and the YAML's rates cannot be resumed with tuned ones (the policy
+    and the saved model hold the old); one trained with them keeps them when resumed without the option."""
+    from agents.config import TrainConfig
+
+    rc, out = _train(tmp_path)
+    assert rc == 0
+    common = {"out": str(out), "resume": True, "base": "vdc-nal-robust", "timesteps": 180}  # the CLI's default base
+    TrainConfig(**common)  # the run resumes as it is
+    with pytest.raises(ValueError, match="trains at the env's default residual_scale"):
+        TrainConfig(**common, env_kwargs={"residual_scale": 0.04})
+    with pytest.raises(ValueError, match="trains with the hyperparameters"):
+        TrainConfig(**common, hyperparams_overrides={"gamma": 0.9})
+    (tmp_path / "t").mkdir()
+    rc, tuned = _train(tmp_path / "t", "--agent-tuning", str(_agent_tuning(tmp_path)))
+    assert rc == 0
+    cfg = TrainConfig(out=str(tuned), resume=True, base="vdc-nal-robust", timesteps=180)
+    assert cfg.hyperparams_overrides == {"learning_rate": 2e-4, "gamma": 0.9, "tau": 0.01}
+    assert cfg.env_kwargs["residual_scale"] == 0.04
+
+
+def test_the_training_time_of_a_killed_session_is_unknown_not_dropped(tmp_path: Path) -> None:
+    from agents.training import _earlier_train_wall
+
+    rc, out = _train(tmp_path)
+    summary = json.loads((out / "config.json").read_text())
+    assert _earlier_train_wall(out) == pytest.approx(summary["train_wall_s"])
+    (out / "config.json").write_text(json.dumps({**summary, "status": "training", "train_wall_s_total": None}))
+    assert _earlier_train_wall(out) is None  # a session started and never wrote its end

@@ -429,3 +429,24 @@ def test_the_residual_report_holds_the_constraints_budget_and_plot(tmp_path, mon
     assert saved["force_budget_n"] == report["force_budget_n"] > 0
     for n, force in saved["trial_forces"].items():  # the force constraint is the trial's force minus the budget
         assert saved["trial_constraints"][n][0] == pytest.approx(force - saved["force_budget_n"])
+
+
+def test_non_finite_measurements_make_a_trial_infeasible_not_a_crash():
+    from agents.tuning import INFEASIBLE, constraint_values
+
+    summary = {"rms_interaction_force": float("nan"), "unstable": 1, "per_episode": [{"saturation": float("nan")}]}
+    assert constraint_values(summary, 20.0, 0.01) == [INFEASIBLE, INFEASIBLE]
+    ok = {"rms_interaction_force": 19.0, "unstable": 0, "per_episode": [{"saturation": 0.0}, {"saturation": 0.02}]}
+    assert constraint_values(ok, 20.0, 0.01) == pytest.approx([-1.0, 0.0])
+
+
+def test_a_residual_study_refuses_a_worker_with_other_settings(tmp_path, capsys):
+    from agents.tuning import main
+
+    storage = f"sqlite:///{tmp_path / 'db.sqlite'}"
+    argv = ["--target", "residual-sac", "--timesteps", "100", "--eval-every", "100", *TINY, "--storage", storage]
+    main([*argv, "--trials", "1", "--no-report", "--no-progress"])
+    with pytest.raises(SystemExit):
+        main([*argv, "--trials", "1", "--no-report", "--interaction-weight", "0.5"])
+    err = capsys.readouterr().err
+    assert "was made with other settings" in err and "interaction_weight" in err

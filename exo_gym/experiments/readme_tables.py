@@ -150,6 +150,8 @@ def paper_section(data: dict[str, Any], source: str, results_dir: Path) -> list[
 
 
 def _ci(c: dict[str, Any], unit: str = " %") -> str:
+    if c.get("iqm") is None:
+        return "– (a score is not finite)"
     return f"{c['iqm']:+.1f}{unit} (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f}{unit})"
 
 
@@ -224,7 +226,7 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         force = _ci(v["force"]) if "force" in v else "–"
         lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} | {force} |")
     if "force" in data["claim"]:
-        lines += ["", _answer(ref, data["claim"])]
+        lines += ["", _answer(ref, data["claim"], bool(cfg.get("reference")))]
     lines += [
         "",
         f"Performance profile: `{Path(source).parent}/performance_profile.png`; learning curves: "
@@ -311,8 +313,8 @@ def residual_tuning_section(data: dict[str, Any], source: str, results_dir: Path
         f"complete, {data['n_pruned']} pruned by the median pruner, {data['n_feasible']} feasible) of "
         f"{cfg['timesteps']} training steps; each scored every {cfg['eval_every']} steps by J on {cfg['episodes']} "
         f"tuning episodes of {cfg['duration']:g} s (seeds {cfg['tuning_seed']}…); the value is the last "
-        f"evaluation's J. Constraints: RMS interaction force ≤ {data['force_budget_n']:.2f} N "
-        f"({data['force_budget_source']}) and saturation ≤ 1 %. The base alone on the same episodes: J "
+        f"evaluation's J. Constraints: {data['constraint_definition']}; the force budget "
+        f"{data['force_budget_n']:.2f} N is {data['force_budget_source']}. The base alone on the same episodes: J "
         f"{data['base_tuning_j']:.3f}, RMS interaction force {data['base_tuning_force_n']:.2f} N. "
         f"Best{'' if data.get('best_feasible', True) else ' (no trial feasible: the lowest J of all)'}: trial "
         f"{data['best_trial']}, J {data['best_value']:.3f} (the default's: "
@@ -439,6 +441,8 @@ def handle_force_section(data: dict[str, Any], source: str, results_dir: Path) -
 def _verdict(c: dict[str, Any]) -> str:
     """What a 95 % interval of an improvement says: better, worse, or no difference shown."""
     lo, hi = c["ci95"]
+    if lo is None or hi is None:
+        return "cannot be judged on (a score is not finite)"
     if lo > 0:
         return "improves"
     if hi < 0:
@@ -446,10 +450,12 @@ def _verdict(c: dict[str, Any]) -> str:
     return "does not change (the interval includes 0)"
 
 
-def _answer(ref: str, claim: dict[str, Any]) -> str:
-    """The headline's answer in one sentence, read from the intervals of its claim."""
+def _answer(ref: str, claim: dict[str, Any], chosen: bool = False) -> str:
+    """The headline's answer in one sentence, read from the intervals of its claim (``chosen``: the reference is
+    the row ``--reference`` named, not the best wearable one)."""
+    what = "the row" if chosen else "the best wearable classical controller"
     return (
-        f"**Answer: residual RL {_verdict(claim['pos'])} the best wearable classical controller (`{ref}`) on "
+        f"**Answer: residual RL {_verdict(claim['pos'])} {what} (`{ref}`) on "
         f"tracking, {_ci(claim['pos'])} on position RMSE, and {_verdict(claim['force'])} it on interaction force, "
         f"{_ci(claim['force'])} on the RMS force of all couplings.**"
     )

@@ -390,6 +390,19 @@ def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -
     target = (TARGETS if targets is None else targets)[args.target]
     name = args.study or args.target
     study, created = open_study_created(name, args.storage, args.seed)
+    if "study_config" in target.extra:  # the settings every trial of the study shares, kept in the study
+        config = target.extra["study_config"](args)
+        before = study.user_attrs.get("config")
+        if before is None and not created and study.trials:
+            raise StorageError(f"study {name!r} in {args.storage} was made before its settings were kept: give --study")
+        if before is not None and before != config:
+            diff = {k: (before.get(k), v) for k, v in config.items() if before.get(k) != v}
+            raise StorageError(
+                f"study {name!r} in {args.storage} was made with other settings (was, now): {diff!s:.400}; give "
+                "another --study"
+            )
+        if before is None:
+            study.set_user_attr("config", config)
     if created:  # only the worker that created the study: the default runs once however many start together
         study.enqueue_trial(target.default, skip_if_exists=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
