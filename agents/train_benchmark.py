@@ -201,8 +201,10 @@ def run(
     eval_episodes: int = 2,
     episode_duration: float = 2.0,
     learning_starts: int = 1000,
+    improvement_algos: list[str] | None = None,
 ) -> dict[str, Any]:
-    """Both figures for every available algorithm of ``algos``; ``{"training": {...}}``."""
+    """Both figures for every available algorithm of ``algos`` (the time to improvement only for those of
+    ``improvement_algos``, None: all); ``{"training": {...}}``."""
     import torch
 
     torch.set_num_threads(1)
@@ -223,6 +225,7 @@ def run(
             a, base, improvement, budget_s, max_steps, eval_every, eval_episodes, episode_duration, learning_starts
         )
         for a in available
+        if improvement_algos is None or a in improvement_algos
     }
     out["criterion"] = (
         f"first periodic evaluation (every {eval_every} env steps, {eval_episodes} episodes of {episode_duration:g} s, "
@@ -265,6 +268,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="ALGO",
         help=f"the algorithms, of {', '.join(ALGO_NAMES)}",
     )
+    g.add_argument(
+        "--improvement-algos",
+        nargs="+",
+        choices=ALGO_NAMES,
+        default=None,
+        metavar="ALGO",
+        help="the algorithms of the time to improvement (None: every one of --algos; it trains each for minutes)",
+    )
     g.add_argument("--speed-steps", type=count, default=200, help="env steps per timed block of the training speed")
     g.add_argument("--speed-repeats", type=count, default=3, help="timed blocks per (algorithm, env); the median")
     g.add_argument("--speed-warmup", type=count, default=100, help="updates before the timed blocks (JAX compiles)")
@@ -303,6 +314,7 @@ def run_from_args(args: argparse.Namespace) -> dict[str, Any]:
         args.eval_episodes,
         args.episode_duration,
         args.improvement_learning_starts,
+        None if args.improvement_algos is None else list(dict.fromkeys(args.improvement_algos)),
     )
 
 
@@ -316,9 +328,11 @@ def describe(res: dict[str, Any]) -> list[str]:
         f"  {'algorithm':<12s} {'steps/s':>8s} {'÷Pusher':>8s} {'÷sac':>6s} {'to -x% J [s]':>13s} {'steps':>7s}"
     )
     for a in t["algorithms"]:
-        sp, tti = t["steps_per_s"][a][ENV_ID], t["time_to_improvement"][a]
+        sp, tti = t["steps_per_s"][a][ENV_ID], t["time_to_improvement"].get(a)
         over_sac = t.get("over_sac", {}).get(a)
-        if tti["reached"]:
+        if tti is None:
+            reached = f"{'not run':>13s} {'':>7s}"
+        elif tti["reached"]:
             reached = f"{tti['train_wall_s']:13.1f} {tti['steps']:7d}"
         else:
             reached = f"{'not in ' + format(tti['trained_wall_s'], '.0f') + ' s':>13s} {tti['trained_steps']:7d}"

@@ -73,6 +73,20 @@ def test_the_benchmark_command_reports_training_under_its_key(capsys) -> None:
     assert row.startswith(f"| sac | {speed['ExoArmResidual-v1']:.1f} | {t['over_pusher']['sac']:.2f} | 1.00 | ")
 
 
+def test_the_time_to_improvement_runs_only_for_the_algorithms_asked(capsys) -> None:
+    argv = ["--only", "algorithms", "--json", "--algos", "sac", "sac-lite", "--improvement-algos", "sac-lite"]
+    argv += ["--speed-steps", "20", "--speed-repeats", "1", "--speed-warmup", "5", "--improvement-max-steps", "30"]
+    argv += ["--eval-every", "30", "--eval-episodes", "1", "--episode-duration", "0.3"]
+    argv += ["--improvement-learning-starts", "20"]
+    assert tb.main(argv) == 0
+    t = json.loads(capsys.readouterr().out)["training"]
+    assert t["algorithms"] == ["sac", "sac-lite"] and list(t["time_to_improvement"]) == ["sac-lite"]
+    from exo_gym.experiments.readme_tables import training_lines
+
+    rows = {line.split(" | ")[0]: line for line in training_lines(t) if line.startswith("| sac")}
+    assert rows["| sac"].endswith("| not run |") and "not run" not in rows["| sac-lite"]
+
+
 def test_no_training_skips_it_and_bad_values_are_refused(capsys) -> None:
     assert tb.main(["--only", "mj_step", "--no-training", "--json", "--steps", "50", "--repeats", "1"]) == 0
     res = json.loads(capsys.readouterr().out)

@@ -591,8 +591,10 @@ def training_lines(t: dict[str, Any] | None) -> list[str]:
         "|---|---|---|---|---|",
     ]
     for a in t["algorithms"]:
-        tti = t["time_to_improvement"][a]
-        if tti["reached"]:
+        tti = t["time_to_improvement"].get(a)
+        if tti is None:
+            reached = "not run"
+        elif tti["reached"]:
             reached = f"{tti['train_wall_s']:.0f} s, {tti['steps']}"
         else:
             best = tti["best_J_over_base"]
