@@ -60,6 +60,10 @@ FRONT_FAMILIES = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
 HEADLINE_SEEDS = ("0", "1", "2", "3", "4")
 """The residual agents' training seeds of the wearer's headline."""
 
+IMPROVEMENT_ALGOS = ("sac", "sbx-sac")
+"""The algorithms of the benchmark's time to improvement (SB3's SAC and the fastest for the same learning; every
+algorithm's training speed is measured): a budget of 300 s of training each."""
+
 RESIDUAL_STUDY = "residual-sbx-sac-v1"
 """The study of the residual agent's residual scale and SBX SAC hyperparameters (results/residual_tuning/)."""
 
@@ -376,7 +380,18 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "--no-progress",
             ]
         ],
-        "benchmark": [["benchmark", "--json", "--out", results]],
+        "benchmark": [
+            [
+                "benchmark",
+                "--json",
+                "--out",
+                results,
+                "--improvement-algos",
+                *IMPROVEMENT_ALGOS,
+                "--improvement-budget-s",
+                "300",
+            ]
+        ],
         "benchmark_myoarm": [["benchmark", "--only", "myoarm", "--json", "--out", f"{results}/benchmark_myoarm"]],
     }
 

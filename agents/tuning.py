@@ -200,7 +200,8 @@ def train_sac(
             history.append((int(model.num_timesteps), j))
             if trial is not None:
                 trial.report(j, int(model.num_timesteps))
-                if trial.should_prune():
+                # the last evaluation is the trial's value: a trial that trained to the end is never pruned
+                if model.num_timesteps < args.timesteps and trial.should_prune():
                     raise optuna.TrialPruned()
     finally:
         env.close()

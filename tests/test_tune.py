@@ -117,6 +117,10 @@ def test_residual_sac_reports_every_evaluation_and_is_pruned_by_the_pruner():
     t = pruned.trials[0]
     assert t.state == optuna.trial.TrialState.PRUNED
     assert sorted(t.intermediate_values) == [100]
+    # the last evaluation is the value: a trial that trained to the end is kept, whatever the pruner says
+    args.eval_every = args.timesteps
+    pruned.optimize(sac_objective(args), n_trials=1)
+    assert pruned.trials[-1].state == optuna.trial.TrialState.COMPLETE
 
 
 def test_residual_sac_trains_on_the_wearers_env_over_the_given_base_at_the_sampled_scale(tmp_path):
