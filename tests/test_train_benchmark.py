@@ -108,3 +108,15 @@ def test_a_missing_library_is_listed_as_skipped(monkeypatch) -> None:
     t = tb.run(["sbx-sac", "sbx-tqc"])["training"]
     assert t["algorithms"] == [] and t["time_to_improvement"] == {}
     assert set(t["skipped"]) == {"sbx-sac", "sbx-tqc"} and "exo-gym[fast]" in t["skipped"]["sbx-tqc"]
+
+
+def test_merge_keeps_the_figures_this_run_does_not_measure(tmp_path, capsys) -> None:
+    (tmp_path / "benchmark.json").write_text(json.dumps({"training": {"kept": 1}, "mj_step_us": -1.0}))
+    assert tb.main(["--only", "mj_step", "--steps", "10", "--repeats", "1", "--out", str(tmp_path), "--merge"]) == 0
+    res = json.loads((tmp_path / "benchmark.json").read_text())
+    assert res["training"] == {"kept": 1} and res["mj_step_us"] > 0  # kept; measured anew
+    assert tb.main(["--only", "mj_step", "--steps", "10", "--repeats", "1", "--out", str(tmp_path)]) == 0
+    assert "training" not in json.loads((tmp_path / "benchmark.json").read_text())  # without --merge: this run's
+    with pytest.raises(SystemExit):
+        tb.main(["--only", "mj_step", "--merge"])
+    assert "--merge keeps the figures" in capsys.readouterr().err

@@ -404,6 +404,12 @@ def build_parser(extensions: Sequence[Extension] = ()) -> argparse.ArgumentParse
         help="also write DIR/benchmark.json; ending in '/': a new numbered DIR/benchmark_NNN (default: write nothing)",
     )
     parser.add_argument(
+        "--merge",
+        action="store_true",
+        help="with --out: keep the figures of DIR/benchmark.json that this run does not measure (e.g. rerun "
+        "--no-training on a quiet machine and keep the training figures)",
+    )
+    parser.add_argument(
         "--python-path",
         action="store_true",
         help="envs on the Python reference path (compiled=False) instead of the compiled loop",
@@ -421,6 +427,8 @@ def main(argv: list[str] | None = None, extensions: Sequence[Extension] = ()) ->
     args = parser.parse_args(argv)
     if args.steps < 1 or args.repeats < 1:
         parser.error(f"--steps and --repeats must be >= 1, got {args.steps} and {args.repeats}")
+    if args.merge and args.out is None:
+        parser.error("--merge keeps the figures of DIR/benchmark.json: give --out DIR")
     out = None
     if args.out is not None:
         try:
@@ -462,7 +470,16 @@ def main(argv: list[str] | None = None, extensions: Sequence[Extension] = ()) ->
         res["reference_over_fast"] = res["reference_step_us"] / res["controller_step_us"]
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "benchmark.json").write_text(json.dumps(res, indent=2) + "\n")
+        path = out / "benchmark.json"
+        if args.merge and path.exists():
+            try:
+                earlier = json.loads(path.read_text())
+            except ValueError as exc:
+                parser.error(f"--merge: {path} is not valid JSON ({exc}); move it away or run without --merge")
+            res = {**earlier, **res}
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(res, indent=2) + "\n")
+        tmp.replace(path)
         print(f"wrote {out / 'benchmark.json'}", file=sys.stderr if args.json else sys.stdout)
     if args.json:
         print(json.dumps(res, indent=2))
