@@ -415,6 +415,7 @@ def test_workers_starting_one_new_study_together_run_the_default_trial_once(tmp_
     assert [t.params for t in trials].count(tuning.DEFAULT_GAINS["pd-gravity"]) == 1
 
 
+@pytest.mark.slow  # trains four tiny agents (about a minute)
 def test_the_residual_report_holds_the_constraints_budget_and_plot(tmp_path, monkeypatch):
     from agents.tuning import CONSTRAINTS, main
 
