@@ -242,6 +242,7 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     t_eval = time.time()
     rows = classical_rows(args)
     agents: dict[int, dict[str, Any]] = {}
+    best: dict[int, dict[str, Any]] = {}  # each residual agent at its best periodic-evaluation checkpoint
     scratch: dict[int, dict[str, Any]] = {}
     train_s: dict[int, float] = {}
     curves: dict[int, dict[str, Any]] = {}  # per seed: steps trained and the flattening criterion (agents.convergence)
@@ -249,6 +250,9 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         r = evaluate_policy(load_agent(d), episodes=args.episodes, seed=args.eval_seed, human=args.human)
         (agents if kind == "residual" else scratch)[s] = r
         if kind == "residual":
+            if (d / "best" / "best_model.zip").exists():
+                at_best = load_agent(d / "best" / "best_model.zip")
+                best[s] = evaluate_policy(at_best, episodes=args.episodes, seed=args.eval_seed, human=args.human)
             run_summary = json.loads((d / "config.json").read_text())
             total = run_summary.get(
                 "train_wall_s_total",
@@ -295,6 +299,14 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         "residual_pos_rmse_mm": interval(pooled),
         "rows": rows,
         "agents": {str(s): v for s, v in agents.items()},
+        "agents_best_checkpoint": {str(s): v for s, v in best.items()},
+        "claim_best_checkpoint": None
+        if len(best) != len(agents)
+        else {
+            key: interval(improvement_scores(best, rows[reference], metric))
+            for key, metric in (("pos", "pos_rmse_mm"), ("ori", "ori_rmse_deg"), ("force", "rms_interaction_force"))
+            if all(metric in m for r in (rows[reference], *best.values()) for m in r["per_episode"])
+        },
         "scratch": {str(s): v for s, v in scratch.items()},
     }
     write_json(str(out / "results.json"), data)

@@ -244,6 +244,13 @@ def test_the_seeds_headline_reads_both_report_layouts_and_claims_against_the_bas
     assert data["claim_vs_base"] == data["improvement_vs"]["vdc-nal (base gains)"]
     curve = data["learning_curve_per_seed"]["0"]
     assert curve["num_timesteps"] == 120 and curve["evaluations"] == 1 and not curve["flat"]
+    # the agent at its best periodic-evaluation checkpoint, against the same reference on the same episodes
+    from exo_gym.experiments.statistics import improvement_pct
+
+    at_best = data["agents_best_checkpoint"]["0"]
+    ref = data["rows"][data["reference"]]["per_episode"]
+    expected = improvement_pct(at_best["per_episode"][0]["pos_rmse_mm"], ref[0]["pos_rmse_mm"])
+    assert data["claim_best_checkpoint"]["pos"]["mean"] == pytest.approx(expected)
 
 
 def test_the_headline_passes_gains_interaction_weight_and_flat_options_to_its_agents(tmp_path: Path, capsys) -> None:

@@ -227,6 +227,15 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} | {force} |")
     if "force" in data["claim"]:
         lines += ["", _answer(ref, data["claim"], bool(cfg.get("reference")))]
+    best = data.get("claim_best_checkpoint")
+    if best and "force" in best:
+        lines += [
+            "",
+            f"Each agent at its best periodic-evaluation checkpoint instead (EvalCallback's `best/best_model.zip`, "
+            f"chosen on the periodic-evaluation episodes, seeds 10 000…, not the held-out ones), against `{ref}`: "
+            f"position RMSE {_ci(best['pos'])}, orientation {_ci(best['ori'])}, RMS interaction force "
+            f"{_ci(best['force'])}.",
+        ]
     lines += [
         "",
         f"Performance profile: `{Path(source).parent}/performance_profile.png`; learning curves: "
