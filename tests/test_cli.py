@@ -314,6 +314,21 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     cfg = json.loads((res / "headline_v1" / "results.json").read_text())["config"]
     for key in ("algo", "env", "timesteps", "episodes", "eval_seed", "eval_freq", "seeds", "interaction_weight"):
         assert getattr(head1, key) == cfg[key], key
+    *workers, report = [_parse(x) for x in steps["residual_tuning"]]
+    cfg = json.loads((res / "residual_tuning" / "residual-sbx-sac-v1.json").read_text())["config"]
+    for key in ("target", "study", "algo", "timesteps", "eval_every", "episodes", "duration", "tuning_seed"):
+        assert getattr(report, key) == cfg[key] and all(getattr(w, key) == cfg[key] for w in workers), key
+    for key in ("interaction_weight", "base_gains", "eval_episodes", "eval_seed", "trials", "seed"):
+        assert getattr(report, key) == cfg[key], key
+    (tuned_head,) = [_parse(x) for x in steps["headline_v1_tuned"]]
+    cfg = json.loads((res / "headline_v1_tuned" / "results.json").read_text())["config"]
+    for key in ("algo", "env", "timesteps", "episodes", "eval_freq", "seeds", "interaction_weight", "stop_when_flat"):
+        assert getattr(tuned_head, key) == cfg[key], key
+    assert (tuned_head.agent_tuning, tuned_head.base_gains) == (cfg["agent_tuning"], cfg["base_gains"])
+    (gen1,) = [_parse(x) for x in steps["generalisation_v1"]]
+    cfg = json.loads((res / "generalisation_v1" / "results.json").read_text())["config"]
+    for key in ("agent", "episodes", "seed", "duration", "controllers", "tuned"):
+        assert getattr(gen1, key) == cfg[key], key
     (head,) = [_parse(x) for x in steps["headline"]]
     cfg = json.loads((res / "headline" / "results.json").read_text())["config"]
     for key in ("algo", "timesteps", "episodes", "eval_seed", "human", "eval_freq", "seeds", "no_scratch", "tuned"):

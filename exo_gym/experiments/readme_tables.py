@@ -382,7 +382,15 @@ def generalisation_v1_section(data: dict[str, Any], source: str, results_dir: Pa
             return "–"
         return f"{c['iqm']:+.1f} % [{c['ci95'][0]:+.1f}, {c['ci95'][1]:+.1f}]"
 
+    default = next(iter(data["results"].values()))
+    same: list[str] = []
     for label, rows in data["results"].items():
+        if rows is not default and all(
+            [m["pos_rmse_mm"] for m in rows[k]["per_episode"]] == [m["pos_rmse_mm"] for m in default[k]["per_episode"]]
+            for k in rows
+        ):
+            same.append(label)
+        shown = label + (" †" if label in same else "")
         cells = []
         for k in others:
             r = rows[k]
@@ -396,12 +404,20 @@ def generalisation_v1_section(data: dict[str, Any], source: str, results_dir: Pa
         imp = data["improvement"][label]
         vs_base, vs_paper = imp.get(base, {}), imp.get("vdc-nal", {})
         lines.append(
-            f"| {label} | "
+            f"| {shown} | "
             + " | ".join(cells)
             + f" | {pos:.2f} / {force:.1f}{f' ({unstable} unstable)' if unstable else ''} | "
             f"{pct(vs_base.get('pos'))} | {pct(vs_base.get('force'))} | {pct(vs_paper.get('pos'))} | "
             f"{pct(vs_paper.get('force'))} |"
         )
+    if same:
+        cap = max(float(r.get("human_at_cap", 0.0)) for c in same for r in data["results"][c].values())
+        lines += [
+            "",
+            "† Every row's every episode equals the first condition's to the last digit: what the condition changes "
+            f"did not act in these episodes (the person at their cap in at most {100 * cap:.1f} % of the steps of any "
+            "of its rows, so a strength range changes nothing).",
+        ]
     return lines
 
 
