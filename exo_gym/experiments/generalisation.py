@@ -32,11 +32,16 @@ import numpy as np
 
 from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
 
-CONDITIONS: dict[str, dict[str, Any]] = {
+INTENT_CONDITIONS: dict[str, dict[str, Any]] = {
     "default (follow, trained on)": {"human": "intent", "human_options": None},
     "lead intent": {"human": "intent", "human_options": {"intent": "lead"}},
     "reach intent": {"human": "intent", "human_options": {"intent": "reach"}},
     "random intent": {"human": "intent", "human_options": {"intent": "random"}},
+}
+"""The training person and the other intents, conditions of both wearers."""
+
+CONDITIONS: dict[str, dict[str, Any]] = {
+    **INTENT_CONDITIONS,
     "light person (30–47 kg)": {"human": "intent", "human_options": {"body_mass_range": (30.0, 47.0)}},
     "heavy person (100–130 kg)": {"human": "intent", "human_options": {"body_mass_range": (100.0, 130.0)}},
     "compliant arm (K_h 30–100 N/m)": {"human": "intent", "human_options": {"stiffness_range": (30.0, 100.0)}},
@@ -46,10 +51,7 @@ CONDITIONS: dict[str, dict[str, Any]] = {
 """Condition label → the env's ``human`` and ``human_options`` (ExoArm-v0's payload wearer)."""
 
 V1_CONDITIONS: dict[str, dict[str, Any]] = {
-    "default (follow, trained on)": {"human": "intent", "human_options": None},
-    "lead intent": {"human": "intent", "human_options": {"intent": "lead"}},
-    "reach intent": {"human": "intent", "human_options": {"intent": "reach"}},
-    "random intent": {"human": "intent", "human_options": {"intent": "random"}},
+    **INTENT_CONDITIONS,
     "relaxed arm (hangs in its cuffs)": {"human": "intent", "human_options": {"intent": "relaxed"}},
     "spastic arm": {"human": "intent", "human_options": {"intent": "spastic"}},
     "light person (30–47 kg)": {"human": "intent", "human_options": {"body_mass_range": (30.0, 47.0)}},
@@ -153,28 +155,20 @@ def evaluate_conditions(
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for label, cond in tqdm(conditions.items(), desc="generalise", unit="condition", disable=not progress):
         human, options = cond["human"], cond.get("human_options")
-        rows = evaluate_controllers(
-            env_id=agent_env,
-            names=list(controllers),
-            episodes=episodes,
-            seed=seed,
-            human=human,
-            human_options=options,
-            episode_duration=episode_duration,
-            progress=False,
-        )
+        same = {  # every controller row on the condition's episodes
+            "env_id": agent_env,
+            "episodes": episodes,
+            "seed": seed,
+            "human": human,
+            "human_options": options,
+            "episode_duration": episode_duration,
+            "progress": False,
+        }
+        rows = evaluate_controllers(names=list(controllers), **same)
         for name, row in (tuned or {}).items():
-            rows[name] = evaluate_controllers(
-                env_id=agent_env,
-                names=[row.controller],
-                episodes=episodes,
-                seed=seed,
-                human=human,
-                human_options=options,
-                episode_duration=episode_duration,
-                progress=False,
-                controller_kwargs=row.controller_kwargs,
-            )[row.controller]
+            rows[name] = evaluate_controllers(names=[row.controller], controller_kwargs=row.controller_kwargs, **same)[
+                row.controller
+            ]
             rows[name]["controller_kwargs"] = row.controller_kwargs
             rows[name]["source"] = row.source
         for name, agent in agents.items():
