@@ -172,7 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="FILE",
         help="the residual scale and hyperparameters of a residual-sac tuning report (exo-gym tune --target "
-        "residual-sac); --residual-scale and --learning-starts still win",
+        "residual-sac); --residual-scale and --learning-starts still win (None: the env's residual scale and the "
+        "YAML's hyperparameters)",
     )
     p.add_argument("--controller", default=None, help="the old spelling of --base CONTROLLER")
     p.add_argument(

@@ -408,8 +408,18 @@ def add_residual_arguments(p: argparse.ArgumentParser) -> None:
         help="residual-sac: the algorithm whose hyperparameters are tuned",
     )
     g.add_argument("--base", default=None, help="residual-sac: the base controller (None: that of --base-gains)")
-    g.add_argument("--base-gains", default=None, help="residual-sac: the base's gains, a tuning report (JSON)")
-    g.add_argument("--controller-kwargs", default=None, help="residual-sac: the base's gains as a JSON object")
+    g.add_argument(
+        "--base-gains",
+        default=None,
+        metavar="FILE",
+        help="residual-sac: the base's gains, a tuning report (JSON; None: the base's default gains)",
+    )
+    g.add_argument(
+        "--controller-kwargs",
+        default=None,
+        metavar="JSON",
+        help="residual-sac: the base's gains as a JSON object, replacing the file's (None: those of --base-gains)",
+    )
     g.add_argument(
         "--interaction-weight",
         type=float,

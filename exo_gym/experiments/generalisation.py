@@ -293,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="DIR",
         help="also a row per wearable point in DIR (the points folder of exo-gym wearable, e.g. "
-        "results/wearable/points); the agents' base at its gains is a row either way",
+        "results/wearable/points); the agents' base at its gains is a row either way (None: no wearable points)",
     )
     add_out(p, "generalisation", "results.json")
     p.add_argument("--json", action="store_true", help="also print results.json to stdout")

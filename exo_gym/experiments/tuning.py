@@ -342,7 +342,8 @@ def build_parser(targets: Mapping[str, Target] | None = None) -> argparse.Argume
         "--max-saturation",
         type=float,
         default=None,
-        help="an episode with more than this fraction of substeps at a torque limit counts as failed",
+        help="an episode with more than this fraction of substeps at a torque limit counts as failed (residual-sac: "
+        "the saturation constraint's limit; None: no limit, residual-sac 0.01)",
     )
     p.add_argument("--timesteps", type=int, default=20000, help="residual-sac: training steps per trial")
     p.add_argument("--eval-every", type=int, default=5000, help="residual-sac: steps between pruning evaluations")
