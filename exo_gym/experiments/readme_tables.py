@@ -312,6 +312,14 @@ def generalisation_section(data: dict[str, Any], source: str, results_dir: Path)
     return lines
 
 
+def _default_feasibility(data: dict[str, Any]) -> str:
+    """', infeasible: …' when the default parameters' trial broke a constraint (which ones, by how much), else ''."""
+    default = next((t for t in data["trials"] if t["params"] == data["default_params"]), None)
+    cons = None if default is None else data.get("trial_constraints", {}).get(str(default["number"]))
+    broken = [f"{n} {v:+.4f}" for n, v in zip(data["constraints"], cons or [], strict=False) if v > 0]
+    return f", infeasible: {', '.join(broken)}" if broken else ""
+
+
 def residual_tuning_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     """The residual agent's residual scale and SAC hyperparameters (agents/tuning.py, target residual-sac)."""
     cfg, space = data["config"], data["search_space"]
@@ -328,6 +336,7 @@ def residual_tuning_section(data: dict[str, Any], source: str, results_dir: Path
         f"Best{'' if data.get('best_feasible', True) else ' (no trial feasible: the lowest J of all)'}: trial "
         f"{data['best_trial']}, J {data['best_value']:.3f} (the default's: "
         + ("–" if data.get("default_value") is None else f"{data['default_value']:.3f}")
+        + _default_feasibility(data)
         + f"). From `{source}`.",
         "",
         "| parameter | range | default | tuned |",
