@@ -438,7 +438,7 @@ def add_residual_arguments(p: argparse.ArgumentParser) -> None:
 def check_residual_arguments(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """Check and resolve the residual options (the base's gains are built once on the env)."""
     args.base_gains_resolved = None
-    given = [o for o in ("base", "base_gains", "controller_kwargs", "interaction_weight", "force_budget")]
+    given = ("base", "base_gains", "controller_kwargs", "interaction_weight", "force_budget")
     if args.target != "residual-sac":
         named = [f"--{o.replace('_', '-')}" for o in given if getattr(args, o) is not None]
         if named:

@@ -370,8 +370,8 @@ def residual_tuning_section(data: dict[str, Any], source: str, results_dir: Path
 def generalisation_v1_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
     """Residual agents and every family's wearable point on people the agents were not trained with."""
     cfg, agents = data["config"], data["agents"]
-    first = next(iter(data["results"].values()))
-    others = [k for k in first if k not in agents]
+    default = next(iter(data["results"].values()))  # the first condition, the trained person
+    others = [k for k in default if k not in agents]
     base = data.get("agents_base_row")
     lines = [
         f"`{data['env_id']}`, {len(agents)} residual agents ({', '.join(agents)}); {cfg['episodes']} held-out "
@@ -391,7 +391,6 @@ def generalisation_v1_section(data: dict[str, Any], source: str, results_dir: Pa
             return "–"
         return f"{c['iqm']:+.1f} % [{c['ci95'][0]:+.1f}, {c['ci95'][1]:+.1f}]"
 
-    default = next(iter(data["results"].values()))
     same: list[str] = []
     for label, rows in data["results"].items():
         if rows is not default and all(
