@@ -6,6 +6,7 @@ the same observations, rewards, torques, wrenches, saturation and estimates to r
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import gymnasium as gym
@@ -15,8 +16,12 @@ import pytest
 import exo_gym  # noqa: F401
 from controllers.fast import S_FACTOR, S_MOTOR_INERTIA, S_PHI
 from controllers.rigid_body import phi_from_pseudo_inertia
+from roundoff import assert_within, isclose_within, kernel_rtol, loop_rtol
 
-TOL = {"rtol": 1e-12, "atol": 1e-12}
+# Tolerances: the closed loop's round-off budget (tests/roundoff.py), loop_rtol(n) = 1000 · n · u after n
+# substeps of the episode (1.7e-10 of each quantity's scale after the 1500 substeps of a 1.5 s episode), since the
+# two paths evaluate the same substep in a different order (numba's kernels, numpy's BLAS) and a stable loop
+# grows that difference at most linearly. Measured on an AVX-512 Xeon: 4.3e-12 after 1440 substeps.
 _INFO_ARRAYS = ("torque", "human_wrench", "low_level_torque", "action_torque", "saturated")
 _INFO_SCALARS = (
     "reward_pos",
@@ -64,7 +69,7 @@ def _run_both(ref, fast, actions: np.ndarray, seed: int, prepare=None) -> dict:
     o_f, _ = fast.reset(seed=seed)
     assert fast.compiled, fast.compiled_reason
     assert not ref.compiled
-    np.testing.assert_array_equal(o_r, o_f)
+    assert_within(o_f, o_r, loop_rtol(0), err_msg="reset")  # the reset's tables, tabulated on each path
     if prepare is not None:
         prepare(ref)
         prepare(fast)
@@ -73,24 +78,23 @@ def _run_both(ref, fast, actions: np.ndarray, seed: int, prepare=None) -> dict:
         r = ref.step(a)
         f = fast.step(a)
         where = f"step {k}"
-        np.testing.assert_allclose(f[0], r[0], **TOL, err_msg=where)
-        assert math.isclose(f[1], r[1], rel_tol=1e-12, abs_tol=1e-12), where
+        assert fast.record.nsub == ref.record.nsub, where
+        rtol = loop_rtol(ref.record.nsub)
+        assert_within(f[0], r[0], rtol, err_msg=where)
+        assert isclose_within(f[1], r[1], rtol), where
         assert f[2:4] == r[2:4], where
         ir, if_ = r[4], f[4]
         assert set(ir) == set(if_), where
         for key in _INFO_ARRAYS + ("vdc_torque", "residual_torque"):
             if key in ir:
-                np.testing.assert_allclose(if_[key], ir[key], **TOL, err_msg=f"{where} {key}")
+                assert_within(if_[key], ir[key], rtol, err_msg=f"{where} {key}")
         for key in _INFO_SCALARS:
             if key in ir:
                 a_, b_ = float(ir[key]), float(if_[key])
-                assert (math.isnan(a_) and math.isnan(b_)) or math.isclose(a_, b_, rel_tol=1e-12, abs_tol=1e-12), (
-                    f"{where} {key}: {a_} vs {b_}"
-                )
+                assert isclose_within(b_, a_, rtol), f"{where} {key}: {a_} vs {b_}"
         assert if_.get("failure") == ir.get("failure"), where
         for x, y in zip(_estimates(fast), _estimates(ref), strict=True):
-            np.testing.assert_allclose(x, y, **TOL, err_msg=f"{where} estimates")
-        assert fast.record.nsub == ref.record.nsub, where
+            assert_within(x, y, rtol, err_msg=f"{where} estimates")
         last = {"steps": k + 1, "info": ir, "terminated": r[2], "truncated": r[3], "nsub": ref.record.nsub}
         if r[2] or r[3]:
             break
@@ -132,9 +136,6 @@ CASES = {
 }
 
 
-V1_TOL = {"rtol": 1e-9, "atol": 1e-9}  # the couplings' rotation log differs at round-off (Shepperd vs mju_mat2Quat)
-
-
 @pytest.mark.parametrize(
     "env_id, intent",
     [("ExoArmResidual-v1", i) for i in ("follow", "lead", "reach", "random", "relaxed", "spastic")]
@@ -149,20 +150,23 @@ def test_compiled_equals_python_path_with_the_strapped_wearer(env_id: str, inten
     o_r, _ = ref.reset(seed=3)
     o_f, _ = fast.reset(seed=3)
     assert fast.compiled, fast.compiled_reason
-    np.testing.assert_array_equal(o_r, o_f)
+    assert_within(o_f, o_r, loop_rtol(0), err_msg="reset")
     amp = 1.0 if env_id.startswith("ExoArmResidual") else 0.2
     for k, a in enumerate(amp * _actions(7, 100, 5)):
         r, f = ref.step(a), fast.step(a)
         where = f"step {k}"
-        np.testing.assert_allclose(f[0], r[0], **V1_TOL, err_msg=where)
-        assert math.isclose(f[1], r[1], rel_tol=1e-9, abs_tol=1e-9), where
+        # the couplings' rotation log is another algorithm on each path (Shepperd's method, mju_mat2Quat): both
+        # backward stable, so their difference is a few u of the quaternion, inside one substep's budget
+        rtol = loop_rtol(ref.record.nsub)
+        assert_within(f[0], r[0], rtol, err_msg=where)
+        assert isclose_within(f[1], r[1], rtol), where
         assert f[2:4] == r[2:4], where
         for key in ("interaction_wrench", "interaction_rms"):
             assert f[4][key].keys() == r[4][key].keys() == {"upper_arm_cuff", "forearm_cuff", "handle"}
             for c in r[4][key]:
-                np.testing.assert_allclose(f[4][key][c], r[4][key][c], **V1_TOL, err_msg=f"{where} {key} {c}")
+                assert_within(f[4][key][c], r[4][key][c], rtol, err_msg=f"{where} {key} {c}")
         for key in ("human_torque", "human_wrench", "torque"):
-            np.testing.assert_allclose(f[4][key], r[4][key], **V1_TOL, err_msg=f"{where} {key}")
+            assert_within(f[4][key], r[4][key], rtol, err_msg=f"{where} {key}")
         if r[2] or r[3]:
             break
     assert r[3] and not r[2], "the episode ran to its end"
@@ -183,13 +187,22 @@ def test_compiled_equals_python_path(name: str) -> None:
     assert last["truncated"] and not last["terminated"], last
     for a in amp * _actions(n, 3, seed + 1):  # past the tabulated episode: the Python path, still equal
         r, f = ref.step(a), fast.step(a)
-        np.testing.assert_allclose(f[0], r[0], **TOL)
+        assert_within(f[0], r[0], loop_rtol(ref.record.nsub))
 
 
-def test_paper_law_diverging_under_bang_bang_residuals_ends_at_the_same_substep() -> None:
+def _failure_kind(message: str) -> str:
+    """A failure message without its numbers: which link, which estimate, which way it broke."""
+    return re.sub(r"[-+]?(\d+\.?\d*(e[-+]?\d+)?|inf|nan)", "#", message)
+
+
+def test_paper_law_diverging_under_bang_bang_residuals_ends_alike_on_both_paths() -> None:
     """VDC-NAL (the paper's law, not the robust one) under a conflicting "reach" with bang-bang residuals at 30 % of
-    the limits: on seed 10 an estimate blows up in the middle of an agent step; both paths stop at that substep
-    with the same message."""
+    the limits: on seed 10 an estimate blows up in the middle of an agent step (measured: substep 1447 of 3000,
+    link 4 on both paths). A divergence amplifies round-off exponentially, so the paths are compared by what is
+    robust: within the loop's budget on every step but the last ``DIVERGING_STEPS`` before the end, then both
+    end as unstable inside an agent step, within ``DIVERGING_STEPS`` agent steps of each other, naming the same
+    link and the same failure (its numbers aside); a terminal step stays terminal with the same cause."""
+    DIVERGING_STEPS = 3  # the estimate grows from O(1) to overflow within about two agent steps (measured here)
     ref, fast = _pair(
         "ExoArmResidual-v0",
         controller="vdc-nal",
@@ -197,14 +210,31 @@ def test_paper_law_diverging_under_bang_bang_residuals_ends_at_the_same_substep(
         episode_duration=3.0,
         human_options={"intent": "reach"},
     )
+    actions = _actions(7, 300, 10, "bang-bang")
+    runs = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        last = _run_both(ref, fast, _actions(7, 300, 10, "bang-bang"), 10)
-    assert last["terminated"] and last["info"]["unstable"], last
-    assert "link" in last["info"]["failure"], last
-    assert last["nsub"] % 10 != 0  # it ended inside a step, not at its end
-    r, f = ref.step(np.zeros(7, np.float32)), fast.step(np.zeros(7, np.float32))  # stays terminal
-    assert r[2] and f[2] and r[4]["failure"] == f[4]["failure"]
+        for env in (ref, fast):
+            env.reset(seed=10)
+            obs = []
+            for a in actions:
+                o, _, term, trunc, info = env.step(a)
+                obs.append((o, env.record.nsub))
+                if term or trunc:
+                    break
+            runs.append({"obs": obs, "terminated": term, "info": info, "nsub": env.record.nsub})
+    assert fast.compiled and not ref.compiled
+    for run in runs:
+        assert run["terminated"] and run["info"]["unstable"], run["info"]
+        assert re.search(r"link \d \([a-z_]+\)", run["info"]["failure"]), run["info"]["failure"]
+        assert run["nsub"] % 10 != 0  # it ended inside a step, not at its end
+    r, f = runs
+    assert abs(len(r["obs"]) - len(f["obs"])) <= DIVERGING_STEPS, (r["nsub"], f["nsub"])
+    assert _failure_kind(r["info"]["failure"]) == _failure_kind(f["info"]["failure"]), (r["info"], f["info"])
+    for (o_r, n), (o_f, _) in list(zip(r["obs"], f["obs"], strict=False))[:-DIVERGING_STEPS]:
+        assert_within(o_f, o_r, loop_rtol(n), err_msg=f"substep {n}")
+    rr, ff = ref.step(np.zeros(7, np.float32)), fast.step(np.zeros(7, np.float32))  # stays terminal
+    assert rr[2] and ff[2] and rr[4]["failure"] == r["info"]["failure"] and ff[4]["failure"] == f["info"]["failure"]
 
 
 def _huge_mass(env) -> None:
@@ -274,8 +304,15 @@ def test_bad_actions_and_the_switch() -> None:
 
 @pytest.mark.parametrize("intent", ["follow", "lead", "reach"])
 def test_compiled_tables_equal_numpy_tabulation(intent: str) -> None:
-    """The reset's tables (``controllers.fast.trajectory.sample_many_fast``, the disturbance at each substep) are
-    the bits of the numpy tabulation (``controllers.trajectory.sample_many``, ``Human.disturbance``)."""
+    """The reset's tables (``controllers.fast.trajectory.sample_many_fast``, the disturbance at each substep) equal
+    the numpy tabulation (``controllers.trajectory.sample_many``, ``Human.disturbance``) within a kernel's budget.
+
+    Budgets (tests/roundoff.py): an entry of the pose tables is about 64 dependent operations (the segment's
+    minimum-jerk polynomial, the quaternion exponential's sin/cos, a product and a normalisation), each of which
+    may round differently (numpy's AVX-512 sin, cos and pow differ from libm's by an ulp: 286 of 30 006 entries on
+    an AVX-512 Xeon); kernel_rtol(64) = 7e-15 of each table's scale. The disturbance is Σ_k sin(2π f_k t + φ_k):
+    the argument itself carries u·|2π f t| of absolute round-off (up to 2π · 12 Hz · 10 s ≈ 750 rad), which sin
+    passes on, so its budget is 64 operations times that argument, of the amplitude's scale."""
     from controllers.trajectory import SampledTrajectory
     from exo_gym.compiled.disturbance import disturbance_at
 
@@ -285,8 +322,10 @@ def test_compiled_tables_equal_numpy_tabulation(intent: str) -> None:
         for fast in (env.task.table, env.human.intended_table):
             ref = SampledTrajectory(fast.traj, fast.dt, fast.n, shift=fast.shift)
             for name in ("pos", "quat", "twist", "accel"):
-                np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+                assert_within(getattr(fast, name), getattr(ref, name), kernel_rtol(64), err_msg=name)
         p, table, out = env.human.params, env.human.disturbance_table(), np.zeros(6)
+        arg = max(1.0, 2 * math.pi * max(np.max(p.noise_freqs), p.tremor_freq) * len(table) * env.model.opt.timestep)
+        amp = max(float(np.max(p.noise_amps)), float(p.tremor_amp), 1e-12)
         for k in range(0, len(table), 97):
             disturbance_at(
                 k * env.model.opt.timestep,
@@ -299,7 +338,7 @@ def test_compiled_tables_equal_numpy_tabulation(intent: str) -> None:
                 p.tremor_dir,
                 out,
             )
-            np.testing.assert_array_equal(out, table[k])
+            assert_within(out, table[k], kernel_rtol(64 * math.ceil(arg)), floor=amp, err_msg=f"disturbance {k}")
 
 
 def test_copies_step_on_their_own_memory() -> None:
@@ -325,8 +364,9 @@ def test_copies_step_on_their_own_memory() -> None:
     np.testing.assert_array_equal(fast.controller.phi_hat, phi0)
     for x in a:
         o_r, o_f = ref.step(x)[0], fast.step(x)[0]
-    for o in (o_f, *outs):
-        np.testing.assert_allclose(o, o_r, **TOL)
+    for o in outs:  # the same compiled code on this machine: the same bits
+        np.testing.assert_array_equal(o, o_f)
+    assert_within(o_f, o_r, loop_rtol(ref.record.nsub))
 
 
 def test_without_the_c_api_the_env_warns_once_and_runs_the_python_path(monkeypatch) -> None:

@@ -233,9 +233,56 @@ def test_a_resisting_person_breaks_the_papers_law_cleanly_and_not_the_robust_one
         paper = soak_cell("nal", "reach", "bang", 1, 28035, 1.5, env_id="ExoArm-v0")
         robust = soak_cell("nal-robust", "reach", "bang", 1, 28035, 1.5, env_id="ExoArm-v0")
     assert paper["unstable"] == 1 and paper["escaped_exceptions"] == 0, paper
-    assert re.search(
-        r"low-level controller: .*link \d \([a-z_]+\).*(overflowed|positive-definite cone)", paper["failures"][0]
-    ), paper["failures"]
+    msg = paper["failures"][0]
+    assert re.search(r"low-level controller: .*link \d \([a-z_]+\).*(overflowed|positive-definite cone)", msg), msg
+    roundoff = re.search(r"λ_min\(L̂\) = (\S+) is inside its round-off bound ±(\S+) .*mass estimate (\S+) kg", msg)
+    if roundoff:  # the estimate diverged until L̂'s sign is lost to round-off (seen on an AVX-512 Xeon): say so truly
+        lam, bound, mass = (float(x) for x in roundoff.groups())
+        assert abs(lam) <= bound and mass > 1e10, msg
     assert paper["min_eig_L"] > 0.0 and paper["max_mass_ratio"] > 10.0  # measured 34 on the steps before the end
     assert robust["unstable"] == 0 and robust["escaped_exceptions"] == 0 and robust["steps"] == 150, robust
     assert robust["min_eig_L"] > 0.0 and robust["max_mass_ratio"] < 10.0 and robust["saturation"] > 0.1
+
+
+# L̂ of link 4 at the end of the soak cell above on an AVX-512 Xeon: mass estimate 1.5e20 kg. The kernels' Jacobi
+# solver gives λ_min = 24.2 and their Cholesky test fails; numpy's eigvalsh gives −7969; both are inside the
+# round-off ±32·u·‖L̂‖_F = ±5.3e5 of an eigenvalue of this matrix (issue 26).
+_DIVERGED_PHI = np.array(  # exact (repr round-trips)
+    [
+        1.482405504331084e20,
+        6.391664707641604e18,
+        -4.5948004877336424e16,
+        7.401842179222999e18,
+        3.695977835025638e17,
+        6.451719526243428e17,
+        2.7560265281461536e17,
+        1981132964650834.5,
+        2294243238834157.5,
+        -3.19144075559951e17,
+    ]
+)
+
+
+def test_a_sign_lost_to_round_off_is_reported_as_such_by_both_paths() -> None:
+    """The cause of the ending is the same sentence whichever solver read λ_min: the compiled path's Jacobi λ
+    (> 0, Cholesky failed) and the Python path's eigvalsh λ (< 0) of the same diverged estimate."""
+    from controllers.errors import eig_roundoff, estimate_failure
+    from controllers.fast.laws import min_eig_pseudo_inertias
+    from controllers.rigid_body import min_eig_pseudo_inertia, phi_from_parts
+
+    phi = _DIVERGED_PHI[None, :]
+    bound = eig_roundoff(phi[0])
+    lams = (float(min_eig_pseudo_inertias(phi)[0]), min_eig_pseudo_inertia(phi[0]))
+    msgs = []
+    for lam in lams:
+        assert abs(lam) <= bound, (lam, bound)
+        msgs.append(estimate_failure(("elbow_flexion",), np.array([lam]), phi, np.ones(1)))
+    for m in msgs:
+        assert m is not None and "within round-off" in m and "1.48e+20 kg" in m, m
+    assert re.sub(r"λ_min\(L̂\) = \S+", "", msgs[0]) == re.sub(r"λ_min\(L̂\) = \S+", "", msgs[1])
+    # a consistent estimate far from the bound, and one clearly outside the cone, keep their sentences
+    good = phi_from_parts(1.0, np.zeros(3), np.diag([0.02, 0.02, 0.01]))[None, :]
+    assert estimate_failure(("j",), np.array([min_eig_pseudo_inertia(good[0])]), good, np.ones(1)) is None
+    bad = phi_from_parts(1.0, np.zeros(3), np.diag([1.0, 1.0, 3.0]))[None, :]  # Izz > Ixx + Iyy
+    msg = estimate_failure(("j",), np.array([min_eig_pseudo_inertia(bad[0])]), bad, np.ones(1))
+    assert msg is not None and "left the positive-definite cone: λ_min" in msg, msg

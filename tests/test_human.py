@@ -1,9 +1,9 @@
 """The simulated wearer: payload from de Leva, intent wrench statistics, modes, the intent registry, and the
-fingerprint that pins the draws and the wrench to the pre-refactor code bit for bit."""
+pre-refactor values of the draws, the wrench and an episode, held within round-off budgets."""
 
-import hashlib
 import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -14,6 +14,7 @@ import exo_gym  # noqa: F401
 from controllers.trajectory import PoseTrajectory
 from exo_gym.human import DE_LEVA, INTENTS, FollowIntent, Human, HumanConfig, Intent, LeadIntent, RandomIntent
 from exo_gym.model import load_model
+from roundoff import assert_within, kernel_rtol, loop_rtol
 
 
 def _make(**kw):
@@ -163,32 +164,27 @@ def test_bad_human_options():
 
 
 # --- the refactor into parts changed nothing ---------------------------------------------------------------
-# Produced by the PRE-REFACTOR code (exo_gym/human.py as one module, commit 5d3f2be, where Human.reset took
-# closures `desired` / `plan_own_reach`), by `_fingerprint` below run on that commit: per "mode/intent/seed",
-# sha256 prefixes of (the drawn HumanParams, the env's np_random state after reset, human.wrench at fixed
-# inputs, qpos after each of 300 steps of ExoArm-v0 under a fixed action sequence, info["human_wrench"] of each
-# step). Equal hashes mean bitwise-equal draws (same np_random call order), wrench and trajectory.
-PRE_REFACTOR_FINGERPRINTS = {
-    "intent/follow/0": "7e1925592e5bc9bf 3ed2239df5db5cc0 33283263d4743075 27d8e64b72e8aad9 00978abbb269c323",
-    "intent/follow/1": "662925c62a89a873 f763ed6051b7853b 2e31234e8de5d3f3 1e72f1b8c3d371fc b10c406b93b72c70",
-    "intent/follow/2": "65b066138863f847 84d47c9e6ff74fa6 276657b247aa80b4 ea2a40d29af971d5 8e7b709b570cd6be",
-    "intent/lead/0": "8aa06c721afd89b8 3ed2239df5db5cc0 9ed639df355ebf47 732086afdb99a980 93a61124aa1bb92b",
-    "intent/lead/1": "e08fc6f7469035b2 f763ed6051b7853b a3c6739bdd3d6a4d d8e6c44f5b1f0191 67fc33a3779c4301",
-    "intent/lead/2": "93bfd3ab05938e30 84d47c9e6ff74fa6 1dccd0c00ba7151d 55011558a3730570 c7469dae2e17660c",
-    "intent/reach/0": "a8b52fdf8ffb4b94 27d4bd2236f9d5b3 2c7684ebd2f552f7 c6cb41193c071859 0c693556da4a829f",
-    "intent/reach/1": "72034f34276a9399 114fee086c5439fe 7716104048444aac d0f7eebcd374c98a d83b6671ea337168",
-    "intent/reach/2": "213ba91cff172c34 b15f584d588abbd4 a6f794313dbb68a6 ef932fceded21d3a 369fdeb616e8dcb3",
-    "intent/random/0": "03dac3d11f2978ab 583274928f2ea614 fd9092094f1b3b8d 998aad3707df85ce 6607ee816962b441",
-    "intent/random/1": "fcf9b936f67b6d52 e817c656020318a5 f3f496b3043a0fd8 f14488a4e4bbd7f8 69cba776f1ed414b",
-    "intent/random/2": "2666928579ba9cc3 31c34657bc44673b 47492936e22bd03a db78ecc0fb555941 98532b5647e22c37",
-    "passive/follow/0": "895515bf431719c8 2163f777c0174b5a 52a3e0804d93dc52 63a39a1eb28a0828 9202e68fbe5587e3",
-    "passive/follow/1": "036dd8b227c404a0 72a05fe26886ab4d 52a3e0804d93dc52 54e9521b9e4bd3ea 9202e68fbe5587e3",
-    "passive/follow/2": "b1d6af35722024f5 9cb48994b787676c 52a3e0804d93dc52 762cf8bffe46c1a8 9202e68fbe5587e3",
-    "none/follow/0": "bec972de84802835 9732b6f4429ff044 52a3e0804d93dc52 2cbc46d4b27a8b96 9202e68fbe5587e3",
-    "none/follow/1": "bec972de84802835 d7ab2fb044310aeb 52a3e0804d93dc52 33fef9df80af827f 9202e68fbe5587e3",
-    "none/follow/2": "bec972de84802835 f27e37e52a9da886 52a3e0804d93dc52 e5aeddcc9a5eb336 9202e68fbe5587e3",
-}
-_PARAM_FIELDS = (  # HumanParams' fields at commit 5d3f2be, hashed in this (sorted) order
+# tests/data/pre_refactor_human.npz holds, per "mode/intent/seed", what the PRE-REFACTOR code produced
+# (exo_gym/human.py as one module, commit 5d3f2be, where Human.reset took closures `desired` / `plan_own_reach`):
+# the drawn HumanParams, the env's np_random state after reset, human.wrench at fixed inputs, qpos after each of
+# 300 steps of ExoArm-v0 under a fixed action sequence and info["human_wrench"] of each step. They were first
+# stored as SHA-256 prefixes of the float bytes, which held one machine's round-off (OpenBLAS's kernel choice:
+# 10 of 18 failed on an AVX-512 Xeon, issue 26). The values were re-recorded by `_record` below on main e565fb3
+# with OPENBLAS_CORETYPE=Haswell, where the values hashed to all 18 recorded prefixes of 5d3f2be (so they are that
+# commit's bits), every 5th step kept. They are compared within round-off budgets (tests/roundoff.py):
+# - the rng state exactly (integers: the same draws in the same order);
+# - the drawn parameters within a kernel of 64 operations (a draw scaled by de Leva's tables, a few products);
+# - the wrench at fixed inputs within 512 operations (the intent's path sampled, a 6-vector of spring-damper and
+#   disturbance terms, 11 noise sines);
+# - qpos and the wrench along the episode within the closed loop's budget of 300 steps × 10 substeps.
+REFERENCE = Path(__file__).parent / "data" / "pre_refactor_human.npz"
+CASES = [
+    f"{m}/{i}/{s}"
+    for m, i in [("intent", x) for x in ("follow", "lead", "reach", "random")]
+    + [("passive", "follow"), ("none", "follow")]
+    for s in range(3)
+]
+_PARAM_FIELDS = (  # HumanParams' fields at commit 5d3f2be
     "body_mass",
     "damping",
     "intent",
@@ -212,41 +208,65 @@ _PARAM_FIELDS = (  # HumanParams' fields at commit 5d3f2be, hashed in this (sort
     "wrist_damping",
     "wrist_stiffness",
 )
+_STEPS, _KEEP = 300, 5
 
 
-def _hash(*items) -> str:
-    s = hashlib.sha256()
-    for a in items:
-        s.update(a.encode() if isinstance(a, str) else np.ascontiguousarray(np.asarray(a, dtype=np.float64)).tobytes())
-    return s.hexdigest()[:16]
-
-
-def _fingerprint(mode: str, intent: str, seed: int) -> tuple[str, ...]:
+def _values(mode: str, intent: str, seed: int) -> dict[str, np.ndarray]:
     env = gym.make("ExoArm-v0", human=mode, human_options={"intent": intent}).unwrapped
     env.reset(seed=seed)
     human = env.human
-    params = _hash(*[getattr(human.params, k) for k in _PARAM_FIELDS])
-    rng_state = _hash(json.dumps(env.np_random.bit_generator.state, sort_keys=True, default=int))
+    out = {f"params.{k}": np.asarray(getattr(human.params, k)) for k in _PARAM_FIELDS}
+    out["rng_state"] = np.asarray(json.dumps(env.np_random.bit_generator.state, sort_keys=True, default=int))
     quat = np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2])
     pos, twist = np.array([0.3, -0.1, 1.2]), np.array([0.1, -0.2, 0.05, 0.3, -0.1, 0.2])
-    fixed = [human.wrench(t, pos, quat, twist) for t in (0.0, 0.001, 0.1234, 1.0, 2.5005, 7.3, 10.5)]
+    out["fixed_wrench"] = np.array(
+        [human.wrench(t, pos, quat, twist) for t in (0.0, 0.001, 0.1234, 1.0, 2.5005, 7.3, 10.5)]
+    )
     qs, ws = [], []
-    for k in range(300):
+    for k in range(_STEPS):
         _, _, term, trunc, info = env.step(0.3 * np.sin(0.05 * k + np.arange(7)))
         qs.append(env.data.qpos.copy())
         ws.append(info["human_wrench"])
         assert not (term or trunc)
     env.close()
-    return params, rng_state, _hash(*fixed), _hash(*qs), _hash(*ws)
+    out["qpos"], out["human_wrench"] = np.array(qs), np.array(ws)
+    return out
 
 
-@pytest.mark.parametrize("key", sorted(PRE_REFACTOR_FINGERPRINTS))
-def test_bitwise_equal_to_the_pre_refactor_human(key):
+def _record(path: Path = REFERENCE) -> None:  # pragma: no cover - run by hand: python tests/test_human.py
+    """Write the reference file from this checkout (only where the code is the reference: see above)."""
+    arrays = {}
+    for key in CASES:
+        mode, intent, seed = key.split("/")
+        for name, v in _values(mode, intent, int(seed)).items():
+            arrays[f"{key}:{name}"] = v[_KEEP - 1 :: _KEEP] if name in ("qpos", "human_wrench") else v
+    np.savez_compressed(path, **arrays)
+
+
+@pytest.fixture(scope="module")
+def reference():
+    with np.load(REFERENCE) as z:
+        return {k: z[k] for k in z.files}
+
+
+@pytest.mark.parametrize("key", CASES)
+def test_equal_to_the_pre_refactor_human_within_round_off(key, reference):
     mode, intent, seed = key.split("/")
-    got = _fingerprint(mode, intent, int(seed))
-    names = ("params", "np_random state", "wrench at fixed inputs", "qpos", "info human_wrench")
-    for name, g, want in zip(names, got, PRE_REFACTOR_FINGERPRINTS[key].split(), strict=True):
-        assert g == want, f"{key}: {name} changed"
+    got = _values(mode, intent, int(seed))
+    got["qpos"], got["human_wrench"] = (got[k][_KEEP - 1 :: _KEEP] for k in ("qpos", "human_wrench"))
+    for name, value in got.items():
+        want = reference[f"{key}:{name}"]
+        where = f"{key}: {name}"
+        if value.dtype.kind in "USO" or name == "rng_state":
+            assert str(value) == str(want), f"{where} changed"
+        elif name.startswith("params."):
+            assert_within(value, want, kernel_rtol(64), err_msg=where)
+        elif name == "fixed_wrench":
+            assert_within(value, want, kernel_rtol(512), err_msg=where)
+        else:  # along the closed-loop episode: the budget of the substeps up to each kept step
+            substeps = 10 * np.arange(_KEEP, _STEPS + 1, _KEEP)
+            for row, n, w in zip(value, substeps, want, strict=True):
+                assert_within(row, w, loop_rtol(int(n)), err_msg=f"{where} after {n} substeps")
 
 
 # --- intents as a registry -----------------------------------------------------------------------------------
@@ -340,3 +360,7 @@ def test_payload_bodies_given_explicitly():
         Human(m, "passive", HumanConfig(payload_bodies={"hand": "handle_link"}))
     with pytest.raises(ValueError, match="no body named"):
         Human(m, "passive", HumanConfig(payload_bodies={"hand": "nope"}))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    _record()

@@ -54,7 +54,7 @@ from controllers.adaptation import (
 )
 from controllers.chain import Chain
 from controllers.clik import CLIK
-from controllers.errors import ControllerDivergence, estimate_failure
+from controllers.errors import ControllerDivergence, eig_roundoff, estimate_failure
 from controllers.fast.kinematics import _clik, _joint_transforms
 from controllers.fast.laws import adapt, min_eig_pseudo_inertias
 from controllers.fast.layout import (
@@ -421,11 +421,11 @@ class FastVDCController(TuningCount):
         phi = self._S[:, S_PHI : S_PHI + 10]
         eig = min_eig_pseudo_inertias(phi)
         msg = estimate_failure(self.chain.joint_names, eig, phi, self._S[:, S_MOTOR_INERTIA])
-        if msg is None:  # the Cholesky test failed where the eigenvalue solver still sees λ_min > 0 (round-off)
+        if msg is None:  # not reached: a failed Cholesky means a λ_min within round-off (errors.ROUNDOFF_EIG_FACTOR)
             i = self._bad_estimate % self._n
             msg = (
-                f"link {i + 1} ({self.chain.joint_names[i]}) pseudo-inertia estimate is numerically singular "
-                f"(Cholesky failed, λ_min(L̂) = {eig[i]:.3g})"
+                f"link {i + 1} ({self.chain.joint_names[i]}) pseudo-inertia estimate failed the Cholesky test with "
+                f"λ_min(L̂) = {eig[i]:.3g} above its round-off bound {eig_roundoff(phi[i]):.3g}"
             )
         return msg
 
