@@ -12,11 +12,11 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from roundoff import assert_within, isclose_within, kernel_rtol, loop_rtol
 
 import exo_gym  # noqa: F401
 from controllers.fast import S_FACTOR, S_MOTOR_INERTIA, S_PHI
 from controllers.rigid_body import phi_from_pseudo_inertia
-from roundoff import assert_within, isclose_within, kernel_rtol, loop_rtol
 
 # Tolerances: the closed loop's round-off budget (tests/roundoff.py), loop_rtol(n) = 1000 · n · u after n
 # substeps of the episode (1.7e-10 of each quantity's scale after the 1500 substeps of a 1.5 s episode), since the

@@ -9,12 +9,12 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from roundoff import assert_within, kernel_rtol, loop_rtol
 
 import exo_gym  # noqa: F401
 from controllers.trajectory import PoseTrajectory
 from exo_gym.human import DE_LEVA, INTENTS, FollowIntent, Human, HumanConfig, Intent, LeadIntent, RandomIntent
 from exo_gym.model import load_model
-from roundoff import assert_within, kernel_rtol, loop_rtol
 
 
 def _make(**kw):
