@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 from bodies import random_phi
+from roundoff import assert_within, kernel_rtol
 
 from controllers import adaptation
 from controllers.adaptation import (
@@ -66,7 +67,12 @@ from controllers.trajectory import CartesianTarget
 from controllers.vdc import VDCController
 from exo_gym.model import EXO_ARM_XML
 
-RTOL = 1e-11
+# Budgets (tests/roundoff.py): a kernel of N dependent operations agrees with its numpy twin to N·u of the scale.
+RTOL = kernel_rtol(90_000)  # 1e-11: the 7-link forward kinematics, 7 products of 3×3 rotations each ≈ 45 operations,
+# of angles up to 1 rad, whose sin/cos (libm in numba, SVML in numpy) differ by an ulp; rounded up generously
+
+
+NAL_STEP_RTOL = kernel_rtol(900_000)  # 1e-10: a 4×4 exponential (4500 u) times the factor, κ-scaled, ×200 margin
 
 
 def _rel(a, b) -> float:
@@ -98,10 +104,11 @@ def test_matmul3_and_cross_into() -> None:
     A, B = rng.normal(size=9), rng.normal(size=9)
     out = np.zeros(9)
     _matmul3(A, 0, B, 0, out, 0)
-    np.testing.assert_allclose(out.reshape(3, 3), A.reshape(3, 3) @ B.reshape(3, 3), rtol=1e-14, atol=1e-14)
+    # 3-term dot products: Higham's bound 3u·Σ|a_k b_k|, under 64 u of the scale for these normal draws
+    assert_within(out.reshape(3, 3), A.reshape(3, 3) @ B.reshape(3, 3), kernel_rtol(64))
     a, b, c = rng.normal(size=3), rng.normal(size=3), np.zeros(3)
     _cross_into(*a, *b, c, 0)
-    np.testing.assert_allclose(c, np.cross(a, b), rtol=1e-14, atol=1e-15)
+    assert_within(c, np.cross(a, b), kernel_rtol(16))  # two products and a difference per entry
 
 
 def test_quat_from_mat9() -> None:
@@ -114,7 +121,7 @@ def test_quat_from_mat9() -> None:
     q = np.zeros(4)
     for R in mats:
         quat_from_mat9(np.ascontiguousarray(R).reshape(9), q)
-        np.testing.assert_allclose(q, quat_from_mat(R), rtol=0, atol=1e-15)
+        assert_within(q, quat_from_mat(R), kernel_rtol(8))  # a sqrt, a sum of 3 and a division per entry
 
 
 def test_chol6_solve() -> None:
@@ -126,7 +133,8 @@ def test_chol6_solve() -> None:
     X[X_CHOL : X_CHOL + 36] = np.linalg.cholesky(A).reshape(36)
     X[300:306] = rhs
     _chol6_solve(X, 300, 310)
-    np.testing.assert_allclose(X[310:316], np.linalg.solve(A, rhs), rtol=1e-12)
+    # two 6×6 triangular solves (36 operations) of a matrix of condition ≲ 10: Higham Thm 8.5, κ·36·u ≈ 4e-14
+    assert_within(X[310:316], np.linalg.solve(A, rhs), kernel_rtol(9000))
 
 
 def test_joint_transforms(exo) -> None:
@@ -160,9 +168,11 @@ def test_clik(exo) -> None:
         _joint_transforms(q, fast._C, fast._Wk, fast._X)
         _clik(q, qd, target.pos, target.quat, target.twist, target.accel, fast._C, fast._G, fast._Wk, fast._X, out)
         r = ref.compute(q, qd, target)
-        assert _rel(fast._Wk[:7, W_QD_R], r.qd_r) <= 1e-9
-        assert _rel(fast._Wk[:7, W_QDD_R], r.qdd_r) <= 1e-9
-        assert _rel(out[21:27], r.error) <= 1e-9
+        # the damped least-squares solve of J Jᵀ + λ²1 (κ up to 1/λ² ≈ 1e4 near singular poses) after the
+        # kinematics: RTOL × κ of the scale
+        assert _rel(fast._Wk[:7, W_QD_R], r.qd_r) <= RTOL * 100
+        assert _rel(fast._Wk[:7, W_QDD_R], r.qdd_r) <= RTOL * 100
+        assert _rel(out[21:27], r.error) <= RTOL * 100
 
 
 # ---- recursion ↔ recursion.py ----------------------------------------------------------------------------
@@ -183,9 +193,10 @@ def test_vdc_recursion(exo) -> None:
         _joint_transforms(q, fast._C, fast._Wk, fast._X)
         vdc_recursion(q, qd, fast._C, fast._G, fast._S, fast._Wk, fast._X, out)
         ref = vdc_recursion_reference(chain, q, qd, qd_r, qdd_r, phis, im * 1.3, fast.K_B, fast.k_a)
-        assert _rel(out[:7], ref.tau) <= 1e-10
-        assert _rel(fast._Wk[:7, W_ADAPT_SIGNAL : W_ADAPT_SIGNAL + 10], ref.s) <= 1e-10
-        np.testing.assert_array_equal(out[7:14], qd_r)
+        # the forward and backward recursions over 7 links: ~500 dependent operations after the kinematics
+        assert _rel(out[:7], ref.tau) <= 10 * RTOL
+        assert _rel(fast._Wk[:7, W_ADAPT_SIGNAL : W_ADAPT_SIGNAL + 10], ref.s) <= 10 * RTOL
+        np.testing.assert_array_equal(out[7:14], qd_r)  # a copy of the input, not a computation
 
 
 # ---- laws ↔ adaptation.py ----------------------------------------------------------------------------
@@ -199,11 +210,14 @@ def test_jacobi4_and_expm_half() -> None:
     X[X_EIG_IN : X_EIG_IN + 16] = M.reshape(16)
     _jacobi4(X)
     d, U = X[X_EIG_VAL : X_EIG_VAL + 4], X[X_EIG_VEC : X_EIG_VEC + 16].reshape(4, 4)
-    np.testing.assert_allclose(np.sort(d), np.linalg.eigvalsh(M), rtol=1e-12, atol=1e-13)
-    np.testing.assert_allclose(U @ np.diag(d) @ U.T, M, atol=1e-12)
+    # backward-stable symmetric eigensolvers: each eigenvalue within p(n)·u·‖M‖₂ (Weyl); sweeps of 4×4 rotations
+    assert_within(np.sort(d), np.linalg.eigvalsh(M), kernel_rtol(4500))
+    assert_within(U @ np.diag(d) @ U.T, M, kernel_rtol(4500))
     X[X_EIG_IN : X_EIG_IN + 16] = M.reshape(16)
     _expm_half(X, 0.3 * np.linalg.norm(M), 0.3)
-    np.testing.assert_allclose(X[X_EIG_VEC : X_EIG_VEC + 16].reshape(4, 4), scipy.linalg.expm(0.3 * M), rtol=1e-12)
+    # exp by the eigendecomposition (the kernel) vs Padé with scaling and squaring (scipy): each backward stable,
+    # ‖0.3 M‖ ≈ 2, so about e²·(eigensolver's p(n)) u of the scale
+    assert_within(X[X_EIG_VEC : X_EIG_VEC + 16].reshape(4, 4), scipy.linalg.expm(0.3 * M), kernel_rtol(4500))
 
 
 def test_phi_from_factor_and_pd_test_and_min_eig() -> None:
@@ -215,16 +229,19 @@ def test_phi_from_factor_and_pd_test_and_min_eig() -> None:
         F = np.linalg.cholesky(pseudo_inertia(p)) @ scipy.linalg.qr(rng.normal(size=(4, 4)))[0]
         dst = np.zeros(10)
         _phi_from_factor(F.reshape(16), 0, dst, 0)
-        assert _rel(dst, phi_from_pseudo_inertia(F @ F.T)) <= 1e-12
+        assert _rel(dst, phi_from_pseudo_inertia(F @ F.T)) <= kernel_rtol(4500)  # F Fᵀ: 4-term dots, then sums
         S[i, S_PHI : S_PHI + 10] = p
         assert _pseudo_inertia_pd(S, i, X)
-    np.testing.assert_allclose(min_eig_pseudo_inertias(phis), [min_eig_pseudo_inertia(p) for p in phis], rtol=1e-10)
+    # λ_min by Jacobi vs LAPACK: each within p(n)·u·‖L‖ (Weyl); λ_min of these bodies ≳ 1e-3 ‖L‖, so 1e-10 of it
+    np.testing.assert_allclose(
+        min_eig_pseudo_inertias(phis), [min_eig_pseudo_inertia(p) for p in phis], rtol=kernel_rtol(900_000)
+    )
     bad = phis[0].copy()
     bad[4:7] = [1.0, 1.0, 3.0]  # I_c = diag(1, 1, 3), m = 1: M ≻ 0 but L indefinite
     bad[0], bad[1:4], bad[7:] = 1.0, 0.0, 0.0
     S[0, S_PHI : S_PHI + 10] = bad
     assert min_eig_pseudo_inertia(bad) < 0 and not _pseudo_inertia_pd(S, 0, X)
-    assert min_eig_pseudo_inertias(bad[None])[0] == pytest.approx(min_eig_pseudo_inertia(bad), rel=1e-10)
+    assert min_eig_pseudo_inertias(bad[None])[0] == pytest.approx(min_eig_pseudo_inertia(bad), rel=kernel_rtol(900_000))
 
 
 @pytest.mark.parametrize("robust", [False, True])
@@ -245,8 +262,9 @@ def test_nal_body_step(exo, robust: bool) -> None:
             K0 = fast._C[i, 91:107].reshape(4, 4)
             F_ref, _ = geodesic_box_projection(F_ref, K0, np.linalg.inv(K0), rho)
         F_new = fast._Wk[i, W_NEW_FACTOR : W_NEW_FACTOR + 16].reshape(4, 4)
-        assert _rel(F_new @ F_new.T, F_ref @ F_ref.T) <= 1e-10
-        assert _rel(fast._Wk[i, W_NEW_PHI : W_NEW_PHI + 10], phi_from_pseudo_inertia(F_ref @ F_ref.T)) <= 1e-10
+        # one NAL step: a 4×4 exponential (4500 u above) and its product with the factor; NAL_STEP_RTOL
+        assert _rel(F_new @ F_new.T, F_ref @ F_ref.T) <= NAL_STEP_RTOL
+        assert _rel(fast._Wk[i, W_NEW_PHI : W_NEW_PHI + 10], phi_from_pseudo_inertia(F_ref @ F_ref.T)) <= NAL_STEP_RTOL
         assert fast._Wk[i, W_KAPPA_BOUND] >= kappa * (1 - 1e-12)  # the kernel keeps the Frobenius bound of κ
 
 
@@ -261,7 +279,7 @@ def test_box_projection(exo) -> None:
         _box_projection(fast._C, i, rho, fast._Wk[i], fast._X)
         F_ref, _ = geodesic_box_projection(F, K0, np.linalg.inv(K0), rho)
         F_new = fast._Wk[i, W_NEW_FACTOR : W_NEW_FACTOR + 16].reshape(4, 4)
-        assert _rel(F_new @ F_new.T, F_ref @ F_ref.T) <= 1e-10
+        assert _rel(F_new @ F_new.T, F_ref @ F_ref.T) <= NAL_STEP_RTOL
 
 
 @pytest.mark.parametrize("robust", [False, True])
@@ -276,8 +294,10 @@ def test_nal_motor_step(exo, robust: bool) -> None:
             fast._Wk[i, W_MOTOR_SIGNAL] = sm
             assert nal_motor_step(fast._C, fast._G, fast._S, fast._Wk, fast._X, i, robust) >= 0
             est.update(np.array([sm]), fast.dt)
-            assert fast._Wk[i, W_NEW_MOTOR_INERTIA] == pytest.approx(est.phi[0], rel=1e-13)
-            assert fast._Wk[i, W_MOTOR_KAPPA_BOUND] == pytest.approx(est.kappa, rel=1e-13)
+            assert fast._Wk[i, W_NEW_MOTOR_INERTIA] == pytest.approx(
+                est.phi[0], rel=kernel_rtol(900)
+            )  # a scalar exp step
+            assert fast._Wk[i, W_MOTOR_KAPPA_BOUND] == pytest.approx(est.kappa, rel=kernel_rtol(900))
             fast._S[i, S_MOTOR_INERTIA] = fast._Wk[i, W_NEW_MOTOR_INERTIA]
 
 
@@ -296,10 +316,14 @@ def test_projection_steps(exo) -> None:
             body.update(s, fast.dt)
             motor.update(np.array([sm]), fast.dt)
             np.testing.assert_allclose(
-                fast._Wk[i, W_NEW_FACTOR : W_NEW_FACTOR + 13], body.theta, rtol=1e-13, atol=1e-15
+                fast._Wk[i, W_NEW_FACTOR : W_NEW_FACTOR + 13], body.theta, rtol=kernel_rtol(900), atol=1e-15
             )
-            np.testing.assert_allclose(fast._Wk[i, W_NEW_PHI : W_NEW_PHI + 10], body.phi, rtol=1e-13, atol=1e-15)
-            assert fast._Wk[i, W_NEW_MOTOR_INERTIA] == pytest.approx(motor.phi[0], rel=1e-13)
+            np.testing.assert_allclose(  # one projection step of the box law: ~100 operations (rtol 1e-13)
+                fast._Wk[i, W_NEW_PHI : W_NEW_PHI + 10], body.phi, rtol=kernel_rtol(900), atol=1e-15
+            )
+            assert fast._Wk[i, W_NEW_MOTOR_INERTIA] == pytest.approx(
+                motor.phi[0], rel=kernel_rtol(900)
+            )  # a clipped scalar step
             fast._S[i, S_THETA : S_THETA + 13] = fast._Wk[i, W_NEW_FACTOR : W_NEW_FACTOR + 13]
             fast._S[i, S_MOTOR_INERTIA] = fast._Wk[i, W_NEW_MOTOR_INERTIA]
     assert adaptation.ProjectionLaw is ProjectionLaw

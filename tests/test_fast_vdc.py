@@ -22,10 +22,11 @@ from controllers.rotations import quat_from_mat
 from controllers.trajectory import PoseTrajectory
 from controllers.vdc import VDCController
 from exo_gym.model import ASSETS_DIR
+from tests.roundoff import loop_rtol
 from tests.test_vdc_exactness import random_chain_xml
 
-RTOL = 1e-9
 N_STEPS = 300
+RTOL = loop_rtol(N_STEPS)  # 3.3e-11: the closed loop's budget of 300 substeps (tests/roundoff.py)
 LAWS = {
     "nal": lambda: NaturalAdaptationLaw(50.0, gamma_a=20.0),
     "projection": lambda: ProjectionLaw(np.linspace(0.5, 2.0, 13), relative_bound=0.3, rho_a=0.5),
@@ -132,8 +133,9 @@ def test_fast_equals_reference_on_exo(law_name: str) -> None:
     assert np.all(worst <= RTOL), worst
     assert _rel(fast.last.error, ref.last.clik.error) <= RTOL
     assert _rel(fast.last.qd_r, ref.last.clik.qd_r) <= RTOL and _rel(fast.last.qdd_r, ref.last.clik.qdd_r) <= RTOL
-    np.testing.assert_allclose(fast.last.min_eig_L, ref.last.min_eig_L, rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(fast.last.kappa, ref.last.kappa, rtol=1e-9, atol=1e-15)
+    # λ_min by Jacobi vs LAPACK (each within p(n)·u·‖L̂‖) and κ, after the loop: RTOL of ‖L̂‖ ≈ the mass scale
+    np.testing.assert_allclose(fast.last.min_eig_L, ref.last.min_eig_L, rtol=RTOL, atol=RTOL)
+    np.testing.assert_allclose(fast.last.kappa, ref.last.kappa, rtol=RTOL, atol=1e-15)
     if law_name != "fixed":  # the estimates really moved, so the comparison of estimates means something
         moved_phi, moved_Im = fast.phi_hat, fast.motor_inertia_hat
         fast.reset()

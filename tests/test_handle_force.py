@@ -3,6 +3,7 @@
 import mujoco
 import numpy as np
 import pytest
+from roundoff import assert_within, loop_rtol
 
 from controllers.chain import forward_kinematics
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
@@ -86,7 +87,8 @@ def test_without_a_push_the_sensor_fed_controller_is_the_plain_one():
     log, _ = _torques("fast", {}, human="passive", duration=0.1)
     plain, _ = make_env("vdc-nal", human="passive", episode_duration=0.1, env_id="ExoArm-v0")
     ref = run_episode(plain, lambda o: np.zeros(7), 2)
-    np.testing.assert_allclose(log.torque, ref.torque, rtol=0, atol=1e-12)
+    # the sensor-fed controller with a zero reading against the plain one over 10 substeps: the loop's budget
+    assert_within(log.torque, ref.torque, loop_rtol(10 * len(ref.torque)))
 
 
 def test_the_sensors_draws_leave_the_person_and_the_task_unchanged():

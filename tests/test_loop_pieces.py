@@ -8,6 +8,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from roundoff import assert_within, kernel_rtol, loop_rtol
 
 import exo_gym  # noqa: F401
 from controllers.rotations import quat_from_mat
@@ -34,7 +35,8 @@ def _pose(env) -> tuple[np.ndarray, np.ndarray]:
     pos = env.data.site_xpos[env.config.site].copy()
     quat = np.empty(4)
     K.quat_from_mat9(env.data.site_xmat[env.config.site].copy(), quat)
-    np.testing.assert_array_equal(quat, quat_from_mat(env.data.site_xmat[env.config.site].reshape(3, 3)))
+    # Shepperd's method: a sqrt, a sum of 3 and a division per entry (8 operations)
+    assert_within(quat, quat_from_mat(env.data.site_xmat[env.config.site].reshape(3, 3)), kernel_rtol(8))
     return pos, quat
 
 
@@ -50,7 +52,8 @@ def test_observation_piece_equals_obs_from() -> None:
         K.observation_into(
             env._stepper.iset, env.data.qpos, env.data.qvel, t.pos[k], t.quat[k], t.twist[k], t.accel[k], pos, quat, obs
         )
-        np.testing.assert_array_equal(obs, env._obs_from(pos, quat))
+        # copies and the pose error (a quaternion product and log: about 64 operations)
+        assert_within(obs, env._obs_from(pos, quat), kernel_rtol(64))
 
 
 def test_clip_piece_equals_numpy_clip() -> None:
@@ -61,6 +64,7 @@ def test_clip_piece_equals_numpy_clip() -> None:
         total, sat = np.empty(7), np.empty(7)
         any_sat = K.clip_torque(ll, at, limits, total, sat)
         want = np.clip(ll + at, -limits, limits)
+        # exact on every machine: one IEEE addition and two comparisons, each correctly rounded
         np.testing.assert_array_equal(total, want)
         np.testing.assert_array_equal(sat != 0.0, want != ll + at)
         assert any_sat == bool(np.any(want != ll + at))
@@ -117,8 +121,10 @@ def test_person_piece_equals_human_wrench_and_apply_ft() -> None:
             qfrc,
             wrench,
         )
-        np.testing.assert_allclose(wrench, want, rtol=1e-13, atol=1e-13)
-        np.testing.assert_allclose(qfrc, qfrc_want, rtol=1e-13, atol=1e-13)
+        # the intent's spring-damper, the disturbance's 11 sines of arguments up to 2π·12 Hz·0.3 s and a 3×nv
+        # Jacobian transpose: one substep's budget of operations
+        assert_within(wrench, want, loop_rtol(1))
+        assert_within(qfrc, qfrc_want, loop_rtol(1))
 
 
 @pytest.mark.parametrize("controller", ["vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque"])
@@ -165,7 +171,8 @@ def test_controller_piece_equals_the_adapter(controller: str) -> None:
             llv,
         )
         assert stop == L.STOP_OK
-        np.testing.assert_allclose(llv, want, rtol=1e-12, atol=1e-12)
+        # one substep of the controller (CLIK, recursions, the law) after k substeps of its own evolving state
+        assert_within(llv, want, loop_rtol(k + 1), err_msg=f"substep {k}")
 
 
 def test_motor_piece_equals_motor_torque() -> None:
@@ -183,4 +190,6 @@ def test_motor_piece_equals_motor_torque() -> None:
         vth = float(rng.uniform(0.3, 1.8))
         out = np.empty(7)
         motor_torque_into(K, B, q_int, qd_int, q, qd, dist, kp, ks, vth, out)
+        # exact on every machine: +, −, ×, |·| and sign in numpy's order, each correctly rounded (numba contracts
+        # no multiply-add into an FMA without fastmath)
         np.testing.assert_array_equal(out, motor_torque(K, B, q_int, qd_int, q, qd, dist, kp, ks, vth))

@@ -6,6 +6,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from roundoff import assert_within, kernel_rtol
 
 from exo_gym.compiled.coupling import (
     coupling_wrench_into,
@@ -116,7 +117,9 @@ def test_the_numba_twin_equals_the_reference() -> None:
         coupling_wrench_into(
             p_e, R_e.reshape(9), v_e, p_h, R_h.reshape(9), v_h, K, D, rest_pos, rest_rot.reshape(9), out
         )
-        np.testing.assert_allclose(out, ref, rtol=0.0, atol=1e-12 * max(1.0, np.abs(ref).max()))
+        # budget: the rotation log near π (a sqrt and an arccos of a difference of near-equal numbers, condition
+        # ≈ 1/(π − θ) = 1e3 here) times a kernel of ~64 operations, of the wrench's scale: 1e3 · 64 u ≈ 7e-12
+        assert_within(out, ref, 1e3 * kernel_rtol(64))
 
 
 @pytest.mark.parametrize("xml", ["exo_arm.xml", "exo_arm_5dof.xml"])
@@ -144,7 +147,7 @@ def test_the_all_couplings_kernel_equals_coupling_wrenches_on_a_model_state(xml:
     prest, Rrest = np.zeros((nc, 3)), np.tile(np.eye(3).reshape(9), (nc, 1))
     coupling_wrenches_into(d.site_xpos, d.site_xmat, twists, ix.exo_sites, ix.human_sites, K, D, prest, Rrest, out)
     assert np.abs(ref).max() > 1.0
-    np.testing.assert_allclose(out, ref, rtol=0.0, atol=1e-12 * np.abs(ref).max())
+    assert_within(out, ref, kernel_rtol(9000))  # 1e-12: a coupling's ~64 operations, times K ≤ 1e4 N/m of mm-level gaps
 
 
 def test_the_compiled_state_kernel_equals_the_python_couplings_and_mujoco_velocities() -> None:
@@ -161,7 +164,9 @@ def test_the_compiled_state_kernel_equals_the_python_couplings_and_mujoco_veloci
     tw = np.empty(6)
     for s in range(m.nsite):
         site_twist_into(d.cvel, d.subtree_com, m.body_rootid, m.site_bodyid, d.site_xpos, s, tw)
-        np.testing.assert_allclose(tw, site_twist(m, d, s), rtol=0.0, atol=1e-13)
+        assert_within(
+            tw, site_twist(m, d, s), kernel_rtol(900)
+        )  # a cross product and a sum (MuJoCo's mj_objectVelocity)
     K, D = p.rows(ix)
     nc = len(ix.couplings)
     out, twists = np.empty((nc, 6)), np.empty((nc, 2, 6))
@@ -169,4 +174,4 @@ def test_the_compiled_state_kernel_equals_the_python_couplings_and_mujoco_veloci
     state = (d.cvel, d.subtree_com, m.body_rootid, m.site_bodyid, d.site_xpos, d.site_xmat)
     coupling_wrenches_from_state(*state, ix.exo_sites, ix.human_sites, K, D, prest, Rrest, twists, out)
     ref = coupling_wrenches(m, d, ix, K, D)
-    np.testing.assert_allclose(out, ref, rtol=0.0, atol=1e-12 * np.abs(ref).max())
+    assert_within(out, ref, kernel_rtol(9000))  # as above, the twists computed in the kernel too
