@@ -22,7 +22,6 @@ import json
 import os
 import pickle
 import re
-import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -184,6 +183,26 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def remove_set(path: Path) -> None:
+    """Delete a checkpoint set's own files (``FILES``, the manifest, their atomic-write temporaries) and the folder
+    if that leaves it empty; anything else in it (a user's file) stays, and so does the folder. A symbolic link is
+    removed, never followed."""
+    path = Path(path)
+    if path.is_symlink():
+        path.unlink()
+        return
+    if not path.is_dir():
+        return
+    names = (*FILES.values(), MANIFEST)
+    for p in path.iterdir():
+        if (p.name in names or any(p.name.startswith(f".{n}.tmp-") for n in names)) and not p.is_dir():
+            p.unlink(missing_ok=True)
+    try:
+        path.rmdir()
+    except OSError:
+        pass  # not empty: a file that is not the set's
+
+
 def set_dirs(root: Path) -> list[tuple[int, Path]]:
     """(steps, directory) of every ``step_<N>`` directory under ``root``, newest first."""
     if not root.is_dir():
@@ -241,12 +260,15 @@ def set_aside_newer(root: Path, steps: int) -> list[str]:
         if s <= steps:
             continue
         if not (path / MANIFEST).exists():
-            shutil.rmtree(path)
+            remove_set(path)
             done.append(f"deleted the incomplete {path}")
             continue
         target = path.with_name(f"{path.name}.skipped")
         if target.exists():
-            shutil.rmtree(target)
+            remove_set(target)
+        if target.exists():
+            done.append(f"left the damaged {path} in place ({target} holds files that are not a checkpoint's)")
+            continue
         path.rename(target)
         done.append(f"set the damaged {path} aside as {target}")
     return done
@@ -256,8 +278,8 @@ def write_checkpoint(root: Path, steps: int, parts: dict[str, bytes], keep: int)
     """Write one set (``parts``: kind → bytes, kinds of ``FILES``), then prune older sets (see module doc)."""
     path = Path(root) / f"step_{steps:010d}"
     if path.exists():  # a set of the same step left by an interrupted run: replace it
-        shutil.rmtree(path)
-    path.mkdir(parents=True)
+        remove_set(path)
+    path.mkdir(parents=True, exist_ok=True)
     entries = {}
     for kind, data in parts.items():
         name = FILES[kind]
@@ -283,12 +305,12 @@ def prune(root: Path, keep: int) -> None:
         if steps > newest_complete:
             continue  # newer than anything complete: leave it (it is not ours to judge yet)
         if not manifest.exists():
-            shutil.rmtree(path, ignore_errors=True)
+            remove_set(path)
             continue
         kept += 1
         if kept > keep:
             manifest.unlink()  # the set is incomplete from this moment, then removed
-            shutil.rmtree(path, ignore_errors=True)
+            remove_set(path)
             continue
         if kept > 1 and (path / FILES["replay_buffer"]).exists():
             m = json.loads(manifest.read_text())

@@ -25,7 +25,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import socket
 import time
 import uuid
@@ -37,23 +36,30 @@ MARKER = "exo-gym-run.json"
 LOCK = ".exo-gym-run.lock"
 _MARKER_FORMAT = "exo-gym-run-1"
 
-#: What a run writes, relative to its directory (glob patterns); ``--force`` deletes these and nothing else.
-RUN_OWNED_PATTERNS = (
-    "config.json",
-    "model.zip",
-    "vecnormalize.pkl",
-    ".*.tmp-*",
-    "checkpoints/step_*",
-    "checkpoints/.*.tmp-*",
-    "eval/evaluations.npz",
-    "eval/pos_rmse.npz",
-    "eval/.*.tmp-*",
-    "best/best_model.zip",
-    "best/.*.tmp-*",
-    "monitor/*.monitor.csv",
-    "tb/*/events.out.tfevents.*",
-)
+#: What a run writes, by exact name (no glob): the top-level files, the checkpoint sets' files, the evaluation
+#: histories and the best model. Each may also exist as the temporary ``.<name>.tmp-<pid>`` of an interrupted
+#: ``agents.checkpoints.atomic_write``. ``--force`` deletes these and nothing else (``run_owned_files``).
+TOP_FILES = ("config.json", "model.zip", "vecnormalize.pkl")
+SET_FILES = ("model.zip", "replay_buffer.pkl", "vecnormalize.pkl", "manifest.json")  # agents.checkpoints.FILES
+SUBDIR_FILES = {"eval": ("evaluations.npz", "pos_rmse.npz"), "best": ("best_model.zip",)}
 _RUN_SUBDIRS = ("checkpoints", "eval", "best", "monitor", "tb")
+_SET_DIR = re.compile(r"^step_\d{10}$")  # agents.checkpoints.write_checkpoint's f"step_{steps:010d}"
+_MONITOR = re.compile(r"^\d+\.monitor\.csv$")  # agents.vec_env: f"{seed}.monitor.csv", one per env slot
+_TFEVENTS = re.compile(r"^events\.out\.tfevents\.\d+\.")  # torch's SummaryWriter in a folder SB3 made for the run
+
+
+def _tmp_of(name: str) -> re.Pattern[str]:
+    return re.compile(rf"^\.{re.escape(name)}\.tmp-\d+$")
+
+
+def _named(folder: Path, names: tuple[str, ...]) -> list[Path]:
+    """The files in ``folder`` called one of ``names`` or their atomic-write temporaries (no symlink followed)."""
+    if not folder.is_dir() or folder.is_symlink():
+        return []
+    tmps = [_tmp_of(n) for n in names]
+    return sorted(
+        p for p in folder.iterdir() if (p.name in names or any(t.match(p.name) for t in tmps)) and not p.is_dir()
+    )
 
 
 class RunDirError(ValueError):
@@ -99,30 +105,90 @@ def has_checkpoint(path: Path) -> bool:
     return (path / "model.zip").exists() or any((path / "checkpoints").glob("step_*/manifest.json"))
 
 
+def _tb_log_name(path: Path) -> str | None:
+    """The TensorBoard run name of the run in ``path`` (``agents.training``: f"{algo}_{base}"), from its config."""
+    try:
+        config = json.loads((path / "config.json").read_text())
+    except (OSError, ValueError):
+        return None
+    c = config.get("config", config) if isinstance(config, dict) else None
+    if not isinstance(c, dict) or not isinstance(c.get("algo"), str) or not isinstance(c.get("base", ""), str):
+        return None
+    return f"{c['algo']}_{c.get('base', 'vdc-nal')}"
+
+
 def run_owned_files(path: Path) -> list[Path]:
-    """The files and checkpoint directories of the run in ``path`` (``RUN_OWNED_PATTERNS``), the marker last."""
-    found: list[Path] = []
-    for pattern in RUN_OWNED_PATTERNS:
-        found += sorted(p for p in path.glob(pattern) if p.exists())
-    return [*found, path / MARKER] if (path / MARKER).exists() else found
+    """The files the run in ``path`` wrote, by exact name (``TOP_FILES``, ``SET_FILES`` in ``checkpoints/step_<10
+    digits>``, ``SUBDIR_FILES``, the per-seed Monitor CSVs, the event files of its TensorBoard folders
+    ``tb/<algo>_<base>_<N>``), the marker last. Nothing is followed through a symbolic link (``symlinks_in_run``
+    refuses those first); a user's file under another name, at any depth, is not in the list."""
+    path = Path(path)
+    found = _named(path, TOP_FILES)
+    ckpt = path / "checkpoints"
+    if ckpt.is_dir() and not ckpt.is_symlink():
+        for d in sorted(ckpt.iterdir()):
+            if _SET_DIR.match(d.name) and d.is_dir() and not d.is_symlink():
+                found += _named(d, SET_FILES)
+    for sub, names in SUBDIR_FILES.items():
+        found += _named(path / sub, names)
+    mon = path / "monitor"
+    if mon.is_dir() and not mon.is_symlink():
+        found += sorted(p for p in mon.iterdir() if _MONITOR.match(p.name) and p.is_file() and not p.is_symlink())
+    tb, name = path / "tb", _tb_log_name(path)
+    if name is not None and tb.is_dir() and not tb.is_symlink():
+        runs = re.compile(rf"^{re.escape(name)}_\d+$")
+        for d in sorted(tb.iterdir()):
+            if runs.match(d.name) and d.is_dir() and not d.is_symlink():
+                found += sorted(p for p in d.iterdir() if _TFEVENTS.match(p.name) and p.is_file())
+    return [*found, path / MARKER] if (path / MARKER).is_file() else found
+
+
+def symlinks_in_run(path: Path) -> list[Path]:
+    """The symbolic links among the run's own folders (``checkpoints``, ``eval``, ``best``, ``monitor``, ``tb``,
+    their subfolders) and files: a run never deletes or writes through one (the link may lead to a user's files
+    anywhere)."""
+    path = Path(path)
+    links = [p for p in (path / n for n in (*_RUN_SUBDIRS, *TOP_FILES, MARKER)) if p.is_symlink()]
+    for sub in _RUN_SUBDIRS:
+        d = path / sub
+        if d.is_dir() and not d.is_symlink():
+            for p in d.iterdir():
+                if p.is_symlink():
+                    links.append(p)
+                elif p.is_dir():
+                    links += [q for q in p.iterdir() if q.is_symlink()]
+    return sorted(links)
+
+
+def refuse_symlinks(path: Path, flag: str) -> None:
+    """RunDirError naming every symbolic link in the run's folders (``symlinks_in_run``); nothing is touched."""
+    links = symlinks_in_run(path)
+    if links:
+        shown = ", ".join(f"{p.relative_to(path)} -> {os.readlink(p)}" for p in links[:5])
+        more = f" and {len(links) - 5} more" if len(links) > 5 else ""
+        raise RunDirError(
+            f"{flag}: {path} holds symbolic links where the run writes ({shown}{more}); a run never deletes or "
+            "writes through a link; nothing deleted: replace the links with folders, or use another --out"
+        )
 
 
 def delete_run_files(path: Path) -> list[Path]:
-    """Delete what the run in ``path`` wrote (``run_owned_files``) and the run's subdirectories left empty;
-    returns the files that are not the run's and were kept."""
+    """Delete what the run in ``path`` wrote (``run_owned_files``) and the run's folders it left empty; returns
+    the files that are not the run's and were kept. Refuses (``RunDirError``, nothing deleted) a run whose folders
+    hold symbolic links."""
+    path = Path(path)
+    refuse_symlinks(path, "--force")
     for p in run_owned_files(path):
-        if p.is_dir() and not p.is_symlink():
-            shutil.rmtree(p)
-        else:
-            p.unlink(missing_ok=True)
-    for d in sorted(path.glob("tb/*")):
-        if d.is_dir() and not any(d.iterdir()):
-            d.rmdir()
-    for name in _RUN_SUBDIRS:
-        d = path / name
-        if d.is_dir() and not d.is_symlink() and not any(d.iterdir()):
-            d.rmdir()
-    return sorted(p for p in path.rglob("*") if p.is_file() and p.name != LOCK)
+        p.unlink(missing_ok=True)
+    for sub in _RUN_SUBDIRS:
+        d = path / sub
+        if d.is_dir() and not d.is_symlink():
+            for inner in sorted(d.iterdir()):
+                if inner.is_dir() and not inner.is_symlink() and not any(inner.iterdir()):
+                    inner.rmdir()
+            if not any(d.iterdir()):
+                d.rmdir()
+    return sorted(p for p in path.rglob("*") if (p.is_file() or p.is_symlink()) and p.name != LOCK)
 
 
 def _sha256(data: bytes) -> str:
@@ -230,6 +296,7 @@ class RunDir:
     def start(self) -> RunManifest:
         """Make the directory a run: a "restart" first deletes the old run's files (naming those kept); writes a
         new marker (new, restart) or reads the existing one (resume)."""
+        refuse_symlinks(self.path, {"resume": "--resume", "restart": "--force"}.get(self.mode, "--out"))
         if self.mode == "resume":
             self.manifest = RunManifest.load(self.path)
             return self.manifest
@@ -260,6 +327,49 @@ class RunDir:
         self.lock.release()
 
 
+def _create_locked(path: Path) -> RunLock | None:
+    """Create the directory ``path`` already locked, in one atomic step: a temporary sibling is made and locked,
+    then renamed to ``path``; a second process that finds ``path`` finds it locked (``_refuse_if_claimed``). None
+    if ``path`` appeared meanwhile (another process's, or a user's)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.parent / f".{path.name}.claim-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        tmp.mkdir()
+    except OSError as exc:
+        raise RunDirError(f"--out {path}: cannot create the directory ({exc.strerror or exc})") from None
+    lock = RunLock(tmp)
+    lock.acquire()
+    try:
+        os.rename(tmp, path)  # fails if path is a file or a non-empty folder (a locked run's has its lock file)
+    except OSError:
+        lock.release()
+        (tmp / LOCK).unlink(missing_ok=True)
+        tmp.rmdir()
+        if path.exists():
+            return None
+        raise RunDirError(f"--out {path}: cannot create the directory") from None
+    lock.path = path / LOCK
+    return lock
+
+
+def _refuse_if_claimed(path: Path) -> None:
+    """RunDirError naming the holder if a live process holds ``path``'s lock (without creating a lock file)."""
+    try:
+        fd = os.open(path / LOCK, os.O_RDWR)
+    except OSError:
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.read(fd, 400).decode(errors="replace").strip() or "another process"
+        raise RunDirError(
+            f"{path} is in use by another training process ({holder}); wait for it to end or stop it, or train "
+            "into another --out"
+        ) from None
+    finally:
+        os.close(fd)  # closing releases a lock this process took (a stale file: nobody holds it)
+
+
 def _lock_new(path: Path) -> RunLock:
     lock = RunLock(path)
     lock.acquire()
@@ -279,13 +389,10 @@ def claim_run_dir(out: str | os.PathLike, algo: str, resume: bool, force: bool, 
     if not path.exists():
         if resume:
             raise RunDirError(f"--resume: {out} does not exist; train without --resume first")
-        try:
-            path.mkdir(parents=True)
-        except FileExistsError:  # another process made it meanwhile: treat it as existing
+        made = _create_locked(path)
+        if made is None:  # another process made it meanwhile: treat it as existing
             return claim_run_dir(out, algo, resume, force, numbered)
-        except OSError as exc:
-            raise RunDirError(f"--out {out}: cannot create the directory ({exc.strerror or exc})") from None
-        return RunDir(path, "new", True, _lock_new(path))
+        return RunDir(path, "new", True, made)
     if not holds_run(path) and legacy_run(path):
         if not resume:
             flag = "--force: " if force else "--out "
@@ -300,6 +407,7 @@ def claim_run_dir(out: str | os.PathLike, algo: str, resume: bool, force: bool, 
             print(f"resume: {path} is a run of an older exo-gym: marked it ({MARKER})", flush=True)
         return RunDir(path, "resume", False, lock)
     if not holds_run(path):
+        _refuse_if_claimed(path)  # a trainer that created it a moment ago and is making it its run
         if not numbered and not resume and not any(p.name != LOCK for p in path.iterdir()):
             return RunDir(path, "new", False, _lock_new(path))  # an empty folder: the run itself
         if resume or force or not numbered:

@@ -93,6 +93,7 @@ def test_force_deletes_only_what_the_run_wrote(tmp_path: Path) -> None:
     (run / "eval").mkdir(parents=True)
     (run / "tb" / "sac_vdc-nal_1").mkdir(parents=True)
     RunManifest.create(run)
+    (run / "config.json").write_text(json.dumps({"config": {"algo": "sac", "base": "vdc-nal"}}))
     written = [
         run / "config.json",
         run / "model.zip",
@@ -100,7 +101,7 @@ def test_force_deletes_only_what_the_run_wrote(tmp_path: Path) -> None:
         run / "tb" / "sac_vdc-nal_1" / "events.out.tfevents.1.host",
         run / "checkpoints" / "step_0000000064" / "model.zip",
     ]
-    for f in written:
+    for f in written[1:]:
         f.parent.mkdir(parents=True, exist_ok=True)
         f.write_bytes(b"run")
     mine = [run / "eval" / "thesis_results.csv", run / "tb" / "notes.txt", run / "README.md"]
@@ -110,6 +111,129 @@ def test_force_deletes_only_what_the_run_wrote(tmp_path: Path) -> None:
     assert kept == sorted(mine)
     assert not any(f.exists() for f in written) and not (run / MARKER).exists()
     assert not (run / "checkpoints").exists() and not (run / "tb" / "sac_vdc-nal_1").exists()  # emptied: removed
+
+
+def _finished_run(tmp_path: Path) -> Path:
+    """A run folder as the trainer leaves it (marker, config, model, a checkpoint set, evaluations, monitor, tb)."""
+    run = tmp_path / "R"
+    run.mkdir(parents=True)
+    RunManifest.create(run)
+    (run / "config.json").write_text(json.dumps({"config": {"algo": "sac", "base": "vdc-nal", "seed": 0}}))
+    for rel in (
+        "model.zip",
+        "checkpoints/step_0000000500/model.zip",
+        "checkpoints/step_0000000500/manifest.json",
+        "eval/evaluations.npz",
+        "monitor/0.monitor.csv",
+        "tb/sac_vdc-nal_1/events.out.tfevents.1700000000.host.1.0",
+    ):
+        (run / rel).parent.mkdir(parents=True, exist_ok=True)
+        (run / rel).write_bytes(b"run")
+    return run
+
+
+def test_force_never_reaches_through_a_symlink_at_any_depth(tmp_path: Path) -> None:
+    """The issue's case: the run's checkpoints, monitor, eval and tb folders replaced by links to a user's folders
+    holding files under the run's own names. --force deletes nothing anywhere, names the links, exits 2."""
+    run = _finished_run(tmp_path)
+    outside = tmp_path / "precious"
+    user = {
+        "checkpoints": "step_0000000001/precious.txt",
+        "monitor": "old.monitor.csv",
+        "eval": "evaluations.npz",
+        "tb": "exp1/events.out.tfevents.123.host",
+    }
+    for sub, rel in user.items():
+        f = outside / sub / rel
+        f.parent.mkdir(parents=True)
+        f.write_bytes(b"precious")
+        import shutil
+
+        shutil.rmtree(run / sub)
+        (run / sub).symlink_to(outside / sub, target_is_directory=True)
+
+    def files() -> dict[str, bytes]:  # every real file under tmp_path (links not followed), the lock aside
+        return {
+            os.path.join(d, f): Path(d, f).read_bytes()
+            for d, _, names in os.walk(tmp_path)
+            for f in names
+            if f != ".exo-gym-run.lock" and not Path(d, f).is_symlink()
+        }
+
+    before = files()
+    with pytest.raises(RunDirError, match=r"symbolic links where the run writes .*checkpoints -> .*nothing deleted"):
+        delete_run_files(run)
+    claimed = claim_run_dir(run, "sac", resume=False, force=True)
+    with pytest.raises(RunDirError, match="--force: .* symbolic links"):
+        claimed.start()
+    claimed.release()
+    assert files() == before  # nothing deleted, nothing written
+    # a link one level down (a checkpoint set that is a link) is refused too
+    run2 = _finished_run(tmp_path / "two")
+    (outside / "set").mkdir()
+    (outside / "set" / "model.zip").write_bytes(b"precious")
+    (run2 / "checkpoints" / "step_0000000900").symlink_to(outside / "set", target_is_directory=True)
+    with pytest.raises(RunDirError, match="step_0000000900 -> "):
+        delete_run_files(run2)
+    assert (outside / "set" / "model.zip").read_bytes() == b"precious"
+
+
+def test_force_keeps_user_files_whose_names_look_like_the_runs(tmp_path: Path) -> None:
+    """The issue's case: a user's checkpoints/step_backup_by_user/keep.txt and monitor/experiment_a.monitor.csv stay
+    (and are listed as kept); everything the run wrote goes."""
+    run = _finished_run(tmp_path)
+    mine = [
+        run / "checkpoints" / "step_backup_by_user" / "keep.txt",
+        run / "checkpoints" / "step_0000000500" / "my_notes.txt",
+        run / "monitor" / "experiment_a.monitor.csv",
+        run / "tb" / "other_experiment_1" / "events.out.tfevents.1.host",
+    ]
+    for f in mine:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_bytes(b"mine")
+    kept = delete_run_files(run)
+    assert kept == sorted(mine)
+    assert all(f.read_bytes() == b"mine" for f in mine)
+    assert not (run / "model.zip").exists() and not (run / "checkpoints" / "step_0000000500" / "model.zip").exists()
+    assert not (run / "tb" / "sac_vdc-nal_1").exists() and not (run / MARKER).exists()
+
+
+def test_two_trainers_started_together_on_a_new_out_give_one_run_and_one_refusal(tmp_path: Path) -> None:
+    """The issue's case: two processes claim the same new --out at once (released together by a barrier file). One
+    gets the run in --out itself; the other is refused naming the holder; no run inside the other's folder."""
+    out, go = tmp_path / "race", tmp_path / "go"
+    code = (
+        "import os, sys, time; from pathlib import Path\n"
+        "from agents.rundir import claim_run_dir, RunDirError\n"
+        f"while not Path({str(go)!r}).exists(): time.sleep(0.001)\n"
+        "try:\n"
+        f"    r = claim_run_dir({str(out)!r}, 'sac', resume=False, force=False); r.start()\n"
+        "    print('run', r.path, flush=True); time.sleep(3)\n"
+        "except RunDirError as e:\n"
+        "    print('refused', e, flush=True)\n"
+    )
+    for _ in range(3):
+        import shutil
+
+        shutil.rmtree(out, ignore_errors=True)
+        go.unlink(missing_ok=True)
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", code],
+                stdout=subprocess.PIPE,
+                text=True,
+                env=subprocess_env(),
+                cwd=Path(__file__).resolve().parents[1],
+            )
+            for _ in range(2)
+        ]
+        time.sleep(1.5)  # both waiting on the barrier
+        go.touch()
+        outs = sorted(p.communicate(timeout=60)[0].strip() for p in procs)
+        assert outs[0] == f"refused {out} is in use by another training process (pid " + outs[0].split("(pid ")[1]
+        assert outs[1] == f"run {out}", outs
+        assert not any(p.name.startswith("sac_") for p in out.iterdir()), list(out.iterdir())
+        assert not any(p.name.startswith(".race.claim-") for p in tmp_path.iterdir())
 
 
 # ------------------------------------------------------------------------------------------------------- one writer
