@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from agents.checkpoints import CheckpointSet, atomic_write, model_bytes, trimmed_buffer_bytes, write_checkpoint
+from agents.checkpoints import CheckpointSet, atomic_write, buffer_state_bytes, model_bytes, write_checkpoint
 from agents.history import load_eval_history
 
 
@@ -163,10 +163,15 @@ class PeriodicEvalCallback(BaseCallback):
             self.best_mean_reward = mean_reward
             if self.best_model_dir is not None:
                 Path(self.best_model_dir).mkdir(parents=True, exist_ok=True)
-                data = model_bytes(self.model)
-                atomic_write(Path(self.best_model_dir) / "best_model.zip", data)
-                if self.record is not None:
-                    self.record(f"{Path(self.best_model_dir).name}/best_model.zip", data)
+                from agents.state_io import model_state_bytes
+
+                for name, data in (
+                    ("best_model.zip", model_bytes(self.model)),
+                    ("best_model.npz", model_state_bytes(self.model)),
+                ):
+                    atomic_write(Path(self.best_model_dir) / name, data)
+                    if self.record is not None:
+                        self.record(f"{Path(self.best_model_dir).name}/{name}", data)
         self.logger.record("time/total_timesteps", t, exclude="tensorboard")
         self.logger.dump(t)
 
@@ -207,13 +212,16 @@ class StopWhenFlatCallback(BaseCallback):
 
 def checkpoint_parts(model: Any) -> dict[str, bytes]:
     """The bytes of a checkpoint set of ``model``: model, replay buffer (trimmed), VecNormalize statistics."""
-    parts = {"model": model_bytes(model)}
+    from agents.state_io import model_state_bytes, normalizer_bytes
+
+    parts = {"model": model_bytes(model), "model_state": model_state_bytes(model)}
     buffer = getattr(model, "replay_buffer", None)
     if buffer is not None:
-        parts["replay_buffer"] = trimmed_buffer_bytes(buffer)
+        parts["replay_buffer_state"] = buffer_state_bytes(buffer)
     vn = model.get_vec_normalize_env()
     if vn is not None:
         parts["vecnormalize"] = pickle.dumps(vn)  # VecNormalize pickles without its venv (as VecNormalize.save)
+        parts["vecnormalize_state"] = normalizer_bytes(vn)
     return parts
 
 

@@ -31,7 +31,15 @@ from typing import Any
 import numpy as np
 
 MANIFEST = "manifest.json"
-FILES = {"model": "model.zip", "replay_buffer": "replay_buffer.pkl", "vecnormalize": "vecnormalize.pkl"}
+FILES = {
+    "model": "model.zip",  # SB3's format (for SAC.load; holds cloudpickled entries: opened only with --trust)
+    "model_state": "model.npz",  # agents.state_io: what a resume reads
+    "replay_buffer": "replay_buffer.pkl",  # sets of an older exo-gym only (a pickle: --trust)
+    "replay_buffer_state": "replay_buffer.npz",
+    "vecnormalize": "vecnormalize.pkl",  # for VecNormalize.load (a pickle: --trust)
+    "vecnormalize_state": "vecnormalize.npz",
+}
+BUFFER_KINDS = ("replay_buffer", "replay_buffer_state")
 _SET = re.compile(r"^step_(\d+)$")
 _TRIMMED_FORMAT = "exo-gym-trimmed-replay-buffer-1"
 
@@ -106,6 +114,13 @@ def _per_row_attributes(buffer: Any) -> list[str]:
         ):
             names.append(name)
     return names
+
+
+def buffer_state_bytes(buffer: Any) -> bytes:
+    """The buffer's filled rows as an ``.npz`` (``agents.state_io.buffer_bytes``: no pickle)."""
+    from agents.state_io import buffer_bytes
+
+    return buffer_bytes(buffer, _per_row_attributes(buffer), _rows(buffer))
 
 
 def trimmed_buffer_bytes(buffer: Any) -> bytes:
@@ -312,12 +327,14 @@ def prune(root: Path, keep: int) -> None:
             manifest.unlink()  # the set is incomplete from this moment, then removed
             remove_set(path)
             continue
-        if kept > 1 and (path / FILES["replay_buffer"]).exists():
+        if kept > 1 and any((path / FILES[k]).exists() for k in BUFFER_KINDS):
             m = json.loads(manifest.read_text())
-            m["files"].pop("replay_buffer", None)
+            for k in BUFFER_KINDS:
+                m["files"].pop(k, None)
             m["replay_buffer_pruned"] = True
             atomic_write_text(manifest, json.dumps(m, indent=2))  # first the manifest, then the file
-            (path / FILES["replay_buffer"]).unlink()
+            for k in BUFFER_KINDS:
+                (path / FILES[k]).unlink(missing_ok=True)
 
 
 def dir_bytes(path: Path) -> int:

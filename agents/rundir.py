@@ -39,9 +39,17 @@ _MARKER_FORMAT = "exo-gym-run-1"
 #: What a run writes, by exact name (no glob): the top-level files, the checkpoint sets' files, the evaluation
 #: histories and the best model. Each may also exist as the temporary ``.<name>.tmp-<pid>`` of an interrupted
 #: ``agents.checkpoints.atomic_write``. ``--force`` deletes these and nothing else (``run_owned_files``).
-TOP_FILES = ("config.json", "model.zip", "vecnormalize.pkl")
-SET_FILES = ("model.zip", "replay_buffer.pkl", "vecnormalize.pkl", "manifest.json")  # agents.checkpoints.FILES
-SUBDIR_FILES = {"eval": ("evaluations.npz", "pos_rmse.npz"), "best": ("best_model.zip",)}
+TOP_FILES = ("config.json", "model.zip", "model.npz", "vecnormalize.pkl", "vecnormalize.npz")
+SET_FILES = (  # agents.checkpoints.FILES and MANIFEST
+    "model.zip",
+    "model.npz",
+    "replay_buffer.pkl",
+    "replay_buffer.npz",
+    "vecnormalize.pkl",
+    "vecnormalize.npz",
+    "manifest.json",
+)
+SUBDIR_FILES = {"eval": ("evaluations.npz", "pos_rmse.npz"), "best": ("best_model.zip", "best_model.npz")}
 _RUN_SUBDIRS = ("checkpoints", "eval", "best", "monitor", "tb")
 _SET_DIR = re.compile(r"^step_\d{10}$")  # agents.checkpoints.write_checkpoint's f"step_{steps:010d}"
 _MONITOR = re.compile(r"^\d+\.monitor\.csv$")  # agents.vec_env: f"{seed}.monitor.csv", one per env slot

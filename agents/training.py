@@ -71,6 +71,13 @@ from agents.config import (
 )
 from agents.history import purge_tensorboard_after, tensorboard_run_dir, truncate_monitor_csvs
 from agents.rundir import RunDir, claim_run_dir, has_checkpoint
+from agents.state_io import (
+    model_state_bytes,
+    normalizer_bytes,
+    restore_buffer,
+    restore_model_state,
+    restore_normalizer,
+)
 from agents.vec_env import ResetSeedLog, make_env_fn, make_vec_env
 
 __all__ = [
@@ -174,10 +181,12 @@ def _resume_point(out: Path, cfg: TrainConfig, normalize: bool, off_policy: bool
             f"--resume: no complete checkpoint in {out / 'checkpoints'}{hint}; train without --resume first"
         )
     missing = []
-    if normalize and "vecnormalize" not in ckpt.files:
-        missing.append(f"the VecNormalize statistics ({ckpt.path / FILES['vecnormalize']})")
-    if off_policy and "replay_buffer" not in ckpt.files:
-        missing.append(f"the replay buffer ({ckpt.path / FILES['replay_buffer']})")
+    new = "model_state" in ckpt.files  # the set of this exo-gym (arrays), or of an older one (pickles)
+    vn, rb = ("vecnormalize_state", "replay_buffer_state") if new else ("vecnormalize", "replay_buffer")
+    if normalize and vn not in ckpt.files:
+        missing.append(f"the VecNormalize statistics ({ckpt.path / FILES[vn]})")
+    if off_policy and rb not in ckpt.files:
+        missing.append(f"the replay buffer ({ckpt.path / FILES[rb]})")
     if missing:
         text = f"--resume from {ckpt.path}: missing {' and '.join(missing)}"
         if not cfg.allow_partial_resume:
@@ -213,11 +222,44 @@ def disk_report(out: Path, model: Any, last: CheckpointSet | None) -> dict[str, 
     buffer = getattr(model, "replay_buffer", None)
     report: dict[str, Any] = {"run_dir_bytes": dir_bytes(out)}
     if buffer is not None:
-        saved = last.files.get("replay_buffer") if last is not None else None
+        saved = None if last is None else last.files.get("replay_buffer_state", last.files.get("replay_buffer"))
         report["saved_replay_buffer_bytes"] = saved.stat().st_size if saved is not None else 0
         report["filled_replay_buffer_bytes"] = full_buffer_nbytes(buffer)
         report["run_dir_over_filled_buffer"] = report["run_dir_bytes"] / report["filled_replay_buffer_bytes"]
     return report
+
+
+def build_model(
+    algo: str,
+    policy: str,
+    hp: dict[str, Any],
+    env: Any,
+    seed: int,
+    device: str = "auto",
+    tensorboard_log: str | None = None,
+    verbose: int = 0,
+) -> Any:
+    """A new ``algo`` model on ``env`` from the run's hyperparameters (``hp`` without ``n_timesteps``, ``n_envs``,
+    ``normalize``, ``policy``; an ``action_noise`` spec is built here): the one constructor of a run's model, for a
+    new run, a resume and ``load_agent`` (which then set its state from ``agents.state_io``'s arrays)."""
+    hp = dict(hp)
+    if "action_noise" in hp:
+        hp["action_noise"] = _build_action_noise(hp["action_noise"], env.action_space.shape[0])
+    cls = ALGOS[algo]
+    try:
+        return cls(policy, env, seed=seed, device=device, tensorboard_log=tensorboard_log, verbose=verbose, **hp)
+    except (TypeError, ValueError, AssertionError) as exc:
+        raise ValueError(f"hyperparameters {sorted(hp)} rejected by {cls.__name__}: {exc}") from exc
+
+
+def split_hyperparams(hp: dict[str, Any]) -> tuple[dict[str, Any], str, bool, int | None, int | None]:
+    """(algorithm kwargs, policy, normalize, n_envs, n_timesteps) of a zoo-style section (a copy)."""
+    hp = dict(hp)
+    total = hp.pop("n_timesteps", None)
+    n_envs = hp.pop("n_envs", None)
+    normalize = bool(hp.pop("normalize", False))
+    policy = hp.pop("policy", "MlpPolicy")
+    return hp, policy, normalize, n_envs, total
 
 
 def train(cfg: TrainConfig, run: RunDir | None = None) -> dict[str, Any]:
@@ -250,12 +292,9 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
     hp_as_given = dict(hp)
     out = run.path
     torch.set_num_threads(1)
-    total = int(cfg.timesteps if cfg.timesteps is not None else hp.pop("n_timesteps", 100_000))
-    hp.pop("n_timesteps", None)
-    n_envs = int(cfg.n_envs if cfg.n_envs is not None else hp.get("n_envs", 1))
-    hp.pop("n_envs", None)
-    normalize = bool(hp.pop("normalize", False))
-    policy = hp.pop("policy", "MlpPolicy")
+    hp, policy, normalize, hp_envs, hp_total = split_hyperparams(hp)
+    total = int(cfg.timesteps if cfg.timesteps is not None else hp_total if hp_total is not None else 100_000)
+    n_envs = int(cfg.n_envs if cfg.n_envs is not None else hp_envs if hp_envs is not None else 1)
     algo_cls = ALGOS[cfg.algo]
     off_policy = issubclass(algo_cls, OffPolicyAlgorithm)
     eval_freq = effective_eval_freq(cfg.eval_freq, total, n_envs)
@@ -269,7 +308,11 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
     if ckpt is None:
         atomic_write_text(
             out / "config.json",
-            json.dumps({"config": run_config, "env_id": cfg.env_id, "status": "training"}, indent=2, default=str),
+            json.dumps(
+                {"config": run_config, "env_id": cfg.env_id, "status": "training", "hyperparams": hp_as_given},
+                indent=2,
+                default=str,
+            ),
         )
     else:  # the earlier summary stays, marked as a session in progress (a kill then leaves the total unknown)
         try:
@@ -293,18 +336,27 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
     eval_env = make_vec_env(cfg.env_id, 1, EVAL_CALLBACK_SEED_OFFSET + cfg.seed, cfg.env_kwargs)
     stop = StopRequest()
     try:
+        pickles = ckpt is not None and "model_state" not in ckpt.files  # a set of an older exo-gym
+        if pickles and not cfg.trust:
+            raise ValueError(
+                f"--resume from {ckpt.path}: the set holds only pickles (written by an older exo-gym), which could "
+                "run code when loaded; pass --trust to load it anyway if you trust the run"
+            )
         if normalize:
-            if ckpt is not None and "vecnormalize" in ckpt.files:
+            if pickles and "vecnormalize" in ckpt.files:
                 vn = _load_pickle(ckpt, "vecnormalize", "VecNormalize statistics")
                 vn.set_venv(env)
                 env = vn
             else:
                 env = VecNormalize(env, norm_obs=True, norm_reward=False)
+                if ckpt is not None and "vecnormalize_state" in ckpt.files:
+                    where = str(ckpt.files["vecnormalize_state"])
+                    restore_normalizer(env, _checkpoint_bytes(ckpt, "vecnormalize_state"), where)
             eval_env = VecNormalize(eval_env, norm_obs=True, norm_reward=False, training=False)
 
         tb = _tensorboard_dir(out)
         tb_log_name = f"{cfg.algo}_{cfg.base}"
-        if ckpt is not None:
+        if pickles:
             data = _checkpoint_bytes(ckpt, "model")
             try:
                 model = algo_cls.load(io.BytesIO(data), env=env, device=cfg.device, tensorboard_log=tb)
@@ -317,17 +369,16 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
                     model.load_replay_buffer(expand_buffer(data))
                 except Exception as exc:  # noqa: BLE001
                     raise ValueError(f"{ckpt.files['replay_buffer']}: cannot load the replay buffer ({exc})") from None
-            if tb is not None and (tb_dir := tensorboard_run_dir(Path(tb), tb_log_name, resume=True)).exists():
+        else:  # a new model, or one rebuilt from the configuration and set from the set's arrays (no pickle)
+            model = build_model(cfg.algo, policy, hp, env, cfg.seed, cfg.device, tb, cfg.verbose)
+            if ckpt is not None:
+                restore_model_state(model, _checkpoint_bytes(ckpt, "model_state"), str(ckpt.files["model_state"]))
+                if off_policy and "replay_buffer_state" in ckpt.files:
+                    where = str(ckpt.files["replay_buffer_state"])
+                    restore_buffer(model.replay_buffer, _checkpoint_bytes(ckpt, "replay_buffer_state"), where)
+        if ckpt is not None and tb is not None:
+            if (tb_dir := tensorboard_run_dir(Path(tb), tb_log_name, resume=True)).exists():
                 purge_tensorboard_after(tb_dir, ckpt.steps)
-        else:
-            if "action_noise" in hp:
-                hp["action_noise"] = _build_action_noise(hp["action_noise"], env.action_space.shape[0])
-            try:
-                model = algo_cls(
-                    policy, env, seed=cfg.seed, device=cfg.device, tensorboard_log=tb, verbose=cfg.verbose, **hp
-                )
-            except (TypeError, ValueError, AssertionError) as exc:
-                raise ValueError(f"hyperparameters {sorted(hp)} rejected by {algo_cls.__name__}: {exc}") from exc
 
         # SB3 has just seeded the training envs with the model's seed (= the held-out seeds 0, 1, … for seed 0)
         if ckpt is None:
@@ -374,7 +425,9 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
         reset_seeds = sorted({s for seeds in env.get_attr("reset_seeds") for s in seeds})
         for name, data in (
             ("model.zip", model_bytes(model)),
+            ("model.npz", model_state_bytes(model)),
             ("vecnormalize.pkl", pickle.dumps(model.get_vec_normalize_env()) if normalize else None),
+            ("vecnormalize.npz", normalizer_bytes(model.get_vec_normalize_env()) if normalize else None),
         ):
             if data is not None:
                 atomic_write(out / name, data)

@@ -4,7 +4,6 @@ CrossQ and TQC train, save, load and resume through the trainer; a missing SBX i
 from __future__ import annotations
 
 import json
-import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -15,8 +14,8 @@ import yaml
 
 from agents import load_agent
 from agents.algorithms import ALGOS, SPECS, AlgorithmUnavailable
-from agents.checkpoints import expand_buffer
 from agents.config import TRAIN_SEED_OFFSET, TrainConfig, load_hyperparams
+from agents.state_io import read_npz
 from agents.training import latest_checkpoint, train
 from exo_gym.experiments.evaluation import evaluate_policy
 from tests.training_helpers import ENV_KWARGS
@@ -53,7 +52,8 @@ def _config(tmp_path: Path, algo: str, hp: str, **kw) -> TrainConfig:
 
 
 def _buffer_size(ckpt) -> int:
-    return pickle.loads(expand_buffer(ckpt.files["replay_buffer"].read_bytes()).getvalue()).size()
+    _, meta = read_npz(ckpt.files["replay_buffer_state"].read_bytes(), str(ckpt.path), "replay_buffer")
+    return meta["size"] if meta["full"] else meta["pos"]
 
 
 def test_naming_the_algorithms_imports_no_library() -> None:

@@ -306,32 +306,91 @@ def test_two_processes_training_into_one_run(tmp_path: Path) -> None:
 
 
 # --------------------------------------------------------------------------------------------------- trust on load
-def test_a_tampered_vecnormalize_or_model_is_refused_before_it_is_unpickled(tmp_path: Path) -> None:
-    train(_cfg(tmp_path, timesteps=64))
-    run = tmp_path / "run"
-    assert load_agent(run).config["num_timesteps"] == 64  # as written: loads
-    assert load_agent(run / "best" / "best_model.zip").run_dir == run  # the best model's SHA-256 is recorded too
-    flag = tmp_path / "payload_ran"
-    vn = run / "vecnormalize.pkl"
-    original = vn.read_bytes()
-    vn.write_bytes(pickle.dumps(_Payload(flag)))
-    with pytest.raises(ValueError, match=f"{vn}: changed after the trainer wrote it .*pass trust=True"):
-        load_agent(run)
-    assert not flag.exists()  # refused before it was unpickled
-    with pytest.raises(ValueError, match="cannot load the VecNormalize statistics"):
-        load_agent(run, trust=True)  # the user said they trust it: it is unpickled, and its code ran
-    assert flag.exists()
-    vn.write_bytes(original)
-    model = run / "model.zip"
-    with zipfile.ZipFile(model, "a") as z:  # a model.zip changed after training (an extra entry)
-        z.writestr("extra", pickle.dumps(_Payload(flag)))
-    with pytest.raises(ValueError, match=f"{model}: changed after the trainer wrote it"):
-        load_agent(run)
+def _plant(f: Path, data: bytes, record: dict) -> None:
+    """Write ``data`` to ``f`` and make its record (a marker's or a manifest's entry) match it."""
+    import hashlib
+
+    f.write_bytes(data)
+    record.update(bytes=len(data), sha256=hashlib.sha256(data).hexdigest())
+
+
+def _payload_zip(model_zip: Path, payload: bytes) -> bytes:
+    """SB3's model.zip with the cloudpickled observation space of its ``data`` entry replaced by ``payload``."""
+    import base64
+    import io
+
+    src, out = zipfile.ZipFile(model_zip), io.BytesIO()
+    with zipfile.ZipFile(out, "w") as z:
+        for item in src.infolist():
+            content = src.read(item.filename)
+            if item.filename == "data":
+                data = json.loads(content)
+                data["observation_space"] = {":serialized:": base64.b64encode(payload).decode()}
+                content = json.dumps(data).encode()
+            z.writestr(item, content)
+    return out.getvalue()
+
+
+def test_a_planted_payload_with_matching_records_runs_on_no_command_without_trust(tmp_path: Path) -> None:
+    """The issue's case: payloads planted in vecnormalize.pkl, in a cloudpickled entry of model.zip and of the best
+    model, and in every checkpoint's pickles, each with its size and SHA-256 written into the run's records (the
+    marker, the checkpoint manifests), so that the records do not catch them. load_agent, ``exo-gym evaluate
+    --agent`` and ``train --resume`` read only the arrays and run none of them; only ``--trust`` on a run without
+    the arrays (an older exo-gym's) opens a pickle."""
+    train(_cfg(tmp_path))  # sets at 64 and 128
+    run, flag = tmp_path / "run", tmp_path / "payload_ran"
+    payload = pickle.dumps(_Payload(flag))
     marker = json.loads((run / MARKER).read_text())
-    del marker["files"]["model.zip"]
+    _plant(run / "vecnormalize.pkl", payload, marker["files"]["vecnormalize.pkl"])
+    for rel in ("model.zip", "best/best_model.zip"):
+        _plant(run / rel, _payload_zip(run / rel, payload), marker["files"][rel])
     (run / MARKER).write_text(json.dumps(marker))
-    with pytest.raises(ValueError, match=f"{model}: the run's {MARKER} has no SHA-256 of it"):
+    for manifest in (run / "checkpoints").glob("step_*/manifest.json"):
+        m = json.loads(manifest.read_text())
+        for kind, entry in m["files"].items():
+            f = manifest.parent / entry["name"]
+            if kind == "vecnormalize":
+                _plant(f, payload, entry)
+            elif kind == "model":
+                _plant(f, _payload_zip(f, payload), entry)
+        manifest.write_text(json.dumps(m))
+    assert load_agent(run).config["num_timesteps"] == 128
+    assert load_agent(run / "best" / "best_model.zip").run_dir == run
+    evaluate = [sys.executable, str(Path(__file__).resolve().parents[1] / "scripts" / "evaluate_baseline.py")]
+    args = ["--episodes", "1", "--duration", "0.05", "--controllers", "pd-gravity", "--no-plots"]
+    done = run_cli([*evaluate, *args, "--out", str(tmp_path / "ev"), "--agent", str(run)], env=subprocess_env())
+    assert done.returncode == 0, done.stderr
+    resumed = train(_cfg(tmp_path, resume=True, timesteps=192))
+    assert resumed["resumed_from"] == 128 and resumed["num_timesteps"] == 192
+    assert not flag.exists()  # no command ran a payload
+    # a run without the arrays (as an older exo-gym wrote it): refused, and opened only when trusted
+    for name in ("model.npz", "vecnormalize.npz"):
+        (run / name).unlink()
+    _plant(run / "model.zip", _payload_zip(run / "model.zip", payload), marker["files"]["model.zip"])
+    (run / MARKER).write_text(json.dumps(marker))
+    with pytest.raises(ValueError, match="model.npz: missing .*pass trust=True .--trust. to open it"):
         load_agent(run)
+    assert not flag.exists()
+    with pytest.raises(Exception):  # noqa: B017  (whatever the payload makes SB3 raise)
+        load_agent(run, trust=True)
+    assert flag.exists()  # the user said they trust it: it was unpickled, and its code ran
+
+
+def test_a_state_file_holding_an_object_array_is_refused_unread(tmp_path: Path) -> None:
+    """model.npz is read with allow_pickle=False: an object array planted in it (a pickle inside the npz), even with
+    a matching record, is refused before it is unpickled."""
+    import io
+
+    train(_cfg(tmp_path, timesteps=64))
+    run, flag = tmp_path / "run", tmp_path / "payload_ran"
+    buf = io.BytesIO()
+    np.savez(buf, meta=np.array("{}"), evil=np.array([_Payload(flag)], dtype=object))
+    marker = json.loads((run / MARKER).read_text())
+    _plant(run / "model.npz", buf.getvalue(), marker["files"]["model.npz"])
+    (run / MARKER).write_text(json.dumps(marker))
+    with pytest.raises(ValueError, match="model.npz: not an exo-gym state file"):
+        load_agent(run)
+    assert not flag.exists()
 
 
 def test_resume_refuses_a_changed_checkpoint_pickle_and_never_unpickles_it(tmp_path: Path, capsys) -> None:
@@ -396,7 +455,7 @@ def test_a_full_disk_ends_with_one_line_and_no_temporary_file(tmp_path: Path, mo
     real_fsync = os.fsync
 
     def full_disk(fd: int) -> None:
-        if ".replay_buffer.pkl.tmp-" in os.readlink(f"/proc/self/fd/{fd}"):
+        if ".replay_buffer.npz.tmp-" in os.readlink(f"/proc/self/fd/{fd}"):
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         real_fsync(fd)
 
@@ -424,7 +483,7 @@ def test_a_full_disk_ends_with_one_line_and_no_temporary_file(tmp_path: Path, mo
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 1
     assert err[-1] == (
-        f"error: cannot write {out / 'checkpoints' / 'step_0000000064' / 'replay_buffer.pkl'} (No space left on device)"
+        f"error: cannot write {out / 'checkpoints' / 'step_0000000064' / 'replay_buffer.npz'} (No space left on device)"
     )
     assert not [p for p in out.rglob("*") if ".tmp-" in p.name]
 
@@ -485,7 +544,7 @@ def test_a_run_of_an_older_exo_gym_is_resumed_and_marked_not_deleted(tmp_path: P
         train(_cfg(tmp_path))
     with pytest.raises(ValueError, match="--force: .* holds a training run of an older exo-gym .*nothing deleted"):
         train(_cfg(tmp_path, force=True))
-    with pytest.raises(ValueError, match="model.zip: no record of the file's SHA-256"):
+    with pytest.raises(ValueError, match="model.npz: no record of the file's SHA-256"):
         load_agent(run)  # nothing says the files are the trainer's: only with trust
     assert load_agent(run, trust=True).config["num_timesteps"] == 128
     done = train(_cfg(tmp_path, resume=True, timesteps=192))

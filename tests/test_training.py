@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 
 from agents import load_agent
-from agents.checkpoints import expand_buffer, full_buffer_nbytes
+from agents.checkpoints import expand_buffer
 from agents.config import TRAIN_SEED_OFFSET, TrainConfig
+from agents.state_io import read_npz
 from agents.training import latest_checkpoint, train
 from exo_gym.experiments.evaluation import evaluate_policy
 from tests.training_helpers import ENV_KWARGS, tensorboard_steps, tiny_hyperparams
@@ -31,8 +32,14 @@ def _common(tmp_path: Path, algo: str, **kw) -> dict:
     )
 
 
-def _buffer(ckpt):
-    return pickle.loads(expand_buffer(ckpt.files["replay_buffer"].read_bytes()).getvalue())
+def _buffer(ckpt) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays and metadata of a checkpoint's replay buffer (``replay_buffer.npz``, no pickle)."""
+    return read_npz(ckpt.files["replay_buffer_state"].read_bytes(), str(ckpt.path), "replay_buffer")
+
+
+def _buffer_size(ckpt) -> int:
+    _, meta = _buffer(ckpt)
+    return meta["size"] if meta["full"] else meta["pos"]
 
 
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
@@ -45,9 +52,11 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
     assert first["training_reset_seeds"] and min(first["training_reset_seeds"]) >= TRAIN_SEED_OFFSET
     ckpt = latest_checkpoint(out)
     assert ckpt.steps == first["num_timesteps"]  # the final state is always a complete checkpoint
-    assert (out / "model.zip").exists() and (out / "vecnormalize.pkl").exists()
+    assert (out / "model.zip").exists() and (out / "vecnormalize.pkl").exists()  # SB3's files, for SAC.load
+    assert (out / "model.npz").exists() and (out / "vecnormalize.npz").exists()  # what exo-gym loads
+    assert not list(out.rglob("replay_buffer.pkl"))  # the buffer is saved as arrays only
     if algo != "ppo":
-        assert _buffer(ckpt).size() == ckpt.steps  # every counted step is in the saved buffer
+        assert _buffer_size(ckpt) == ckpt.steps  # every counted step is in the saved buffer
     second = train(TrainConfig(timesteps=256, resume=True, **common))
     assert second["resumed_from"] == ckpt.steps
     assert min(second["training_reset_seeds"]) >= TRAIN_SEED_OFFSET
@@ -59,8 +68,8 @@ def test_train_save_resume_evaluate(tmp_path: Path, algo: str) -> None:
     assert agent.model.num_timesteps == second["num_timesteps"]
     if algo != "ppo":
         c2 = latest_checkpoint(out)
-        assert _buffer(c2).size() == c2.steps  # nothing lost across the resume
-        assert len(list(out.rglob("replay_buffer.pkl"))) == 1  # only the newest checkpoint keeps its buffer
+        assert _buffer_size(c2) == c2.steps  # nothing lost across the resume
+        assert len(list(out.rglob("replay_buffer.npz"))) == 1  # only the newest checkpoint keeps its buffer
     # the history of both processes on one step axis: evaluations, position RMSE, TensorBoard
     evals = np.load(out / "eval" / "evaluations.npz")["timesteps"].tolist()
     assert evals[0] <= first["num_timesteps"] < evals[-1] and evals == sorted(set(evals))
@@ -90,10 +99,10 @@ def test_disk_is_bounded_and_reported(tmp_path: Path) -> None:
     out = Path(common["out"])
     sets = sorted((out / "checkpoints").iterdir())
     assert [s.name for s in sets] == ["step_0000000250", "step_0000000300"]
-    (saved,) = out.rglob("replay_buffer.pkl")
+    (saved,) = out.rglob("replay_buffer.npz")
     assert saved.parent.name == "step_0000000300"
-    buffer = _buffer(latest_checkpoint(out))
-    filled = full_buffer_nbytes(buffer)  # 5000 rows preallocated, 300 used
+    arrays, meta = _buffer(latest_checkpoint(out))
+    filled = int(sum(a.nbytes // len(a) for a in arrays.values()) * meta["size"])  # 5000 rows preallocated, 300 used
     assert saved.stat().st_size < 0.1 * filled
     disk = summary["disk"]
     assert disk["filled_replay_buffer_bytes"] == filled and disk["saved_replay_buffer_bytes"] == saved.stat().st_size

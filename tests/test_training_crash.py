@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.checkpoints import expand_buffer, find_resumable
+from agents.checkpoints import find_resumable
+from agents.state_io import read_npz
 from tests.training_helpers import (
     PAUSE_SCRIPT,
     alive,
@@ -37,11 +38,10 @@ def _monitor_steps(out: Path) -> list[int]:
 
 
 def _buffer_size(ckpt) -> int:
-    """Transitions in a checkpoint's replay buffer (rows × envs)."""
-    import pickle
-
-    buffer = pickle.loads(expand_buffer(ckpt.files["replay_buffer"].read_bytes()).getvalue())
-    return buffer.size() * buffer.n_envs
+    """Transitions in a checkpoint's replay buffer (rows × envs), from its arrays (``replay_buffer.npz``)."""
+    arrays, meta = read_npz(ckpt.files["replay_buffer_state"].read_bytes(), str(ckpt.path), "replay_buffer")
+    n_envs = arrays["array/observations"].shape[1]
+    return (meta["size"] if meta["full"] else meta["pos"]) * n_envs
 
 
 def test_sigkill_during_checkpoint_write_then_resume(tmp_path: Path) -> None:
@@ -50,7 +50,7 @@ def test_sigkill_during_checkpoint_write_then_resume(tmp_path: Path) -> None:
     cmd = [
         sys.executable,
         str(PAUSE_SCRIPT),
-        "replay_buffer",
+        "replay_buffer_state",
         "200",
         str(marker),
         *train_cli(out, hp, "--timesteps", "400")[2:],
@@ -81,7 +81,7 @@ def test_sigkill_during_checkpoint_write_then_resume(tmp_path: Path) -> None:
     # TensorBoard: one curve over the whole run, the killed process's evaluation at 200 purged
     assert tensorboard_steps(out, "eval/mean_reward") == [100, 200, 300, 400]
     assert not list(out.rglob(".*.tmp-*")), "temporary files left behind"
-    assert not (out / "checkpoints" / "step_0000000100" / "replay_buffer.pkl").exists()  # pruned
+    assert not (out / "checkpoints" / "step_0000000100" / "replay_buffer.npz").exists()  # pruned
 
 
 def test_sigkill_during_training_then_resume_and_no_orphan_workers(tmp_path: Path) -> None:

@@ -109,7 +109,7 @@ def _drop_from_newest(out: Path, kind: str, name: str) -> Path:
 
 def test_resume_without_vecnormalize_is_an_error_unless_allowed(tmp_path: Path, capsys) -> None:
     train(_cfg(tmp_path))
-    where = _drop_from_newest(tmp_path / "run", "vecnormalize", "vecnormalize.pkl")
+    where = _drop_from_newest(tmp_path / "run", "vecnormalize_state", "vecnormalize.npz")
     with pytest.raises(
         ValueError, match=f"--resume from {where}: missing the VecNormalize statistics .*--allow-partial-resume"
     ):
@@ -137,20 +137,20 @@ def test_damaged_newest_checkpoint_is_skipped_naming_the_file(tmp_path: Path, ca
 def test_truncated_model_or_vecnormalize_names_the_file(tmp_path: Path) -> None:
     train(_cfg(tmp_path, timesteps=64))
     run = tmp_path / "run"
-    vn = run / "vecnormalize.pkl"
+    vn = run / "vecnormalize.npz"
     vn.write_bytes(vn.read_bytes()[:100])
     with pytest.raises(ValueError, match=re.escape(f"{vn}: changed after the trainer wrote it")):
         load_agent(run)
-    with pytest.raises(ValueError, match=re.escape(f"{vn}: cannot load the VecNormalize statistics")):
+    with pytest.raises(ValueError, match=re.escape(f"{vn}: not an exo-gym state file")):
         load_agent(run, trust=True)
     vn.unlink()
     with pytest.raises(ValueError, match=re.escape(f"{vn}: missing")):
         load_agent(run)
-    model = run / "model.zip"
+    model = run / "model.npz"
     model.write_bytes(model.read_bytes()[:500])
     with pytest.raises(ValueError, match=re.escape(f"{model}: changed after the trainer wrote it")):
         load_agent(run)
-    with pytest.raises(ValueError, match=re.escape(f"{model}: cannot load the sac model")):
+    with pytest.raises(ValueError, match=re.escape(f"{model}: not an exo-gym state file")):
         load_agent(run, trust=True)
 
 
