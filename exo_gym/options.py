@@ -8,6 +8,7 @@ Options that size what an episode allocates up front are bounded (``MAX_EPISODE_
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Mapping
 from typing import Any
@@ -30,6 +31,30 @@ def is_real(value: Any) -> bool:
 def is_integer(value: Any) -> bool:
     """Whether ``value`` is an integer of Python or NumPy (not a bool)."""
     return isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_)
+
+
+RANGE_CAP = 1e6
+"""The upper bound of every (lo, hi) range option (their own tighter bounds where stated: misalignment ≤ 100 mm,
+gravity support ≤ 1, an intent's lag or lead ≤ ``MAX_TIME_SHIFT``): a range beyond it is a typo, and values of
+1e300 overflow at reset."""
+
+MAX_TIME_SHIFT = 10.0
+"""s, the largest lag or lead of an intent (the person's reaction: 0.15–0.25 s by default)."""
+
+
+def check_range(name: str, v: Any, low: float = 0.0, high: float = RANGE_CAP, what: str = "human option") -> None:
+    """The one check of a (lo, hi) range option, top-level or nested (``human_options``, ``intent_options``): a
+    list, tuple or 1-D array of exactly two real numbers (no bool, str or complex), finite, ``low <= lo <= hi <=
+    high``; else a ValueError naming it."""
+    pair = isinstance(v, list | tuple) or (isinstance(v, np.ndarray) and v.ndim == 1)
+    ok = pair and len(v) == 2 and all(is_real(x) for x in v)
+    if ok:
+        lo, hi = float(v[0]), float(v[1])
+        ok = math.isfinite(lo) and math.isfinite(hi) and low <= lo <= hi <= high
+    if not ok:
+        raise ValueError(
+            f"{what} {name} must be (lo, hi), two real numbers with {low:g} <= lo <= hi <= {high:g}, got {v!r}"
+        )
 
 
 def check_number(
@@ -69,6 +94,12 @@ def check_env_options(
         raise ValueError(f"frame_skip must be an integer >= 1, got {frame_skip!r}")
     dt = check_number("timestep", timestep)
     duration = check_number("episode_duration", episode_duration)
+    substeps = int(round(duration / dt)) if math.isfinite(duration / dt) else math.inf
+    if substeps < frame_skip:
+        raise ValueError(
+            f"frame_skip {frame_skip} is longer than the episode ({duration:g} s at timestep {dt:g} s: {substeps} "
+            f"substeps): an episode must hold at least one step; frame_skip <= {substeps} or a longer episode_duration"
+        )
     if duration / dt > MAX_EPISODE_SUBSTEPS:
         raise ValueError(
             f"episode_duration {duration:g} s at timestep {dt:g} s is {duration / dt:.3g} substeps; at most "
@@ -93,6 +124,20 @@ def check_env_options(
         raise ValueError(f"compiled must be True, False or None, got {compiled!r}")
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}")
+
+
+def check_reset_options(options: Any) -> None:
+    """``reset(options=...)``: the env takes none, so None or an empty mapping; anything else is a ValueError (an
+    option that would be ignored silently)."""
+    if options is None:
+        return
+    if not isinstance(options, Mapping):
+        raise ValueError(f"reset options must be a dict (or None), got {type(options).__name__} {options!r}")
+    if options:
+        raise ValueError(
+            f"reset takes no options, got {sorted(map(str, options))}; the episode's draws come from seed and the "
+            "constructor's options (human_options, task_options, ...)"
+        )
 
 
 def check_action_type(action: Any) -> None:

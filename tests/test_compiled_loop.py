@@ -174,8 +174,8 @@ def test_compiled_equals_python_path_with_the_strapped_wearer(env_id: str, inten
 
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_compiled_equals_python_path(name: str) -> None:
-    """A whole episode (1.5 s, then 3 steps past the truncation on the Python path of both) with nonzero actions
-    (the full residual range in the residual env, observe_vdc_torque on)."""
+    """A whole episode (1.5 s, then a step past the truncation: Gymnasium's ResetNeeded on both paths) with nonzero
+    actions (the full residual range in the residual env, observe_vdc_torque on)."""
     env_id, kw, amp = CASES[name]
     kw = {"episode_duration": 1.5, **kw}
     if env_id == "ExoArmResidual-v0":
@@ -185,9 +185,9 @@ def test_compiled_equals_python_path(name: str) -> None:
     seed = 7 if "random" in name else 2
     last = _run_both(ref, fast, amp * _actions(n, 200, seed), seed)
     assert last["truncated"] and not last["terminated"], last
-    for a in amp * _actions(n, 3, seed + 1):  # past the tabulated episode: the Python path, still equal
-        r, f = ref.step(a), fast.step(a)
-        assert_within(f[0], r[0], loop_rtol(ref.record.nsub))
+    for env in (ref, fast):
+        with pytest.raises(gym.error.ResetNeeded, match=r"step\(\) after the episode ended \(truncated at t = 1.5 s\)"):
+            env.step(amp * _actions(n, 1, seed + 1)[0])
 
 
 def _failure_kind(message: str) -> str:
@@ -233,8 +233,9 @@ def test_paper_law_diverging_under_bang_bang_residuals_ends_alike_on_both_paths(
     assert _failure_kind(r["info"]["failure"]) == _failure_kind(f["info"]["failure"]), (r["info"], f["info"])
     for (o_r, n), (o_f, _) in list(zip(r["obs"], f["obs"], strict=False))[:-DIVERGING_STEPS]:
         assert_within(o_f, o_r, loop_rtol(n), err_msg=f"substep {n}")
-    rr, ff = ref.step(np.zeros(7, np.float32)), fast.step(np.zeros(7, np.float32))  # stays terminal
-    assert rr[2] and ff[2] and rr[4]["failure"] == r["info"]["failure"] and ff[4]["failure"] == f["info"]["failure"]
+    for env, run in ((ref, r), (fast, f)):  # ended: a step is Gymnasium's ResetNeeded, naming the cause
+        with pytest.raises(gym.error.ResetNeeded, match=re.escape(run["info"]["failure"])):
+            env.step(np.zeros(7, np.float32))
 
 
 def _huge_mass(env) -> None:

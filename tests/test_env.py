@@ -2,6 +2,7 @@
 
 import os
 import pickle
+import re
 import warnings
 
 import gymnasium as gym
@@ -133,8 +134,11 @@ def test_bad_constructor_arguments(kwargs, match):
 def _assert_unstable_then_reset(env, obs, terminated, info):
     assert terminated and info["unstable"]
     assert np.all(np.isfinite(obs))
-    # stepping again stays terminated without touching MuJoCo; reset recovers
-    assert env.step(np.zeros(7, np.float32))[2]
+    # stepping again is Gymnasium's error (ResetNeeded, naming the cause) without touching MuJoCo; reset recovers
+    qpos = env.data.qpos.copy()
+    with pytest.raises(gym.error.ResetNeeded, match=re.escape(info["failure"])):
+        env.step(np.zeros(7, np.float32))
+    np.testing.assert_array_equal(env.data.qpos, qpos)
     obs, _ = env.reset(seed=1)
     assert np.all(np.isfinite(obs))
     for _ in range(5):

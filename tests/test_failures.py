@@ -62,8 +62,8 @@ def test_infinite_motor_inertia_is_named(backend: str) -> None:
     assert terminated and not truncated and info["unstable"]
     assert "motor" in info["failure"] and "3" in info["failure"] and "humeral_rotation" in info["failure"]
     assert "simulation diverged" not in info["failure"]
-    _, _, terminated, _, info2 = env.step(np.zeros(7, np.float32))  # stays terminal until reset
-    assert terminated and info2["failure"] == info["failure"]
+    with pytest.raises(gym.error.ResetNeeded, match=re.escape(info["failure"])):  # ended: reset first
+        env.step(np.zeros(7, np.float32))
     env.reset(seed=0)
     _, _, terminated, _, _ = env.step(np.zeros(7, np.float32))
     assert not terminated

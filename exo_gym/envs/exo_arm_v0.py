@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 from gymnasium import utils
 from gymnasium.envs.mujoco import MujocoEnv
+from gymnasium.error import ResetNeeded
 from gymnasium.spaces import Box
 
 from controllers.errors import NUMERICAL_ERRORS
@@ -20,7 +21,7 @@ from exo_gym.human import HUMAN_MODES, Human, HumanConfig
 from exo_gym.low_level import LowLevelController
 from exo_gym.model import EXO_ARM_XML, EXO_JOINT_NAMES, HANDLE_SITE, ArmSpec, resolve_xml
 from exo_gym.observation import ObservationLayout
-from exo_gym.options import check_action_type, check_env_options
+from exo_gym.options import check_action_type, check_env_options, check_reset_options
 from exo_gym.reward import REWARD_TERMS, reward_and_errors
 from exo_gym.scene import SceneDecorations
 from exo_gym.sensors import HandleWrenchSensor
@@ -721,6 +722,22 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         return self._finish_step(obs, a, obs is not None)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        out = self._step(action)
+        self._episode_over = bool(out[2] or out[3])
+        return out
+
+    def _check_order(self) -> None:
+        """Gymnasium's step contract (``OrderEnforcing``, ``PassiveEnvChecker``): ``reset()`` before the first
+        ``step()``, and again after an episode ended (terminated or truncated): ``gymnasium.error.ResetNeeded``."""
+        over = getattr(self, "_episode_over", None)
+        if over is None:
+            raise ResetNeeded("cannot call step() before reset(): call env.reset(seed=...) first")
+        if over:
+            why = self.record.failure if self.record.diverged else f"truncated at t = {self.time:g} s"
+            raise ResetNeeded(f"step() after the episode ended ({why}); call env.reset() to start another")
+
+    def _step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self._check_order()
         check_action_type(action)
         if self._stepper is None and self._compiled_requested and self.compiled_reason == "":
             self._stepper_for = ()  # a deep copy of the env: its own stepper, on its own memory
@@ -839,7 +856,9 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         return {"human": human, "task": self.task.summary(), "time": 0.0}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        check_reset_options(options)
         obs, info = super().reset(seed=seed, options=options)
+        self._episode_over = False
         if self.low_level_controller is not None:
             self.low_level_controller.reset()
         self._setup_compiled()

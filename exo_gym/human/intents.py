@@ -22,7 +22,8 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 
 from controllers.trajectory import PoseTrajectory
-from exo_gym.human.params import HumanParams, check_range
+from exo_gym.human.params import HumanParams
+from exo_gym.options import MAX_TIME_SHIFT, check_range
 
 
 class TaskLike(Protocol):
@@ -80,7 +81,7 @@ class FollowIntent(Intent):
     lag_range: tuple[float, float] = (0.15, 0.25)
 
     def __post_init__(self) -> None:
-        check_range("lag_range", self.lag_range)
+        check_range("lag_range", self.lag_range, high=MAX_TIME_SHIFT)
 
     def draw(self, rng: np.random.Generator, p: HumanParams) -> None:
         p.time_shift = float(rng.uniform(*self.lag_range))
@@ -94,7 +95,7 @@ class LeadIntent(Intent):
     lead_range: tuple[float, float] = (0.0, 0.3)
 
     def __post_init__(self) -> None:
-        check_range("lead_range", self.lead_range)
+        check_range("lead_range", self.lead_range, high=MAX_TIME_SHIFT)
 
     def draw(self, rng: np.random.Generator, p: HumanParams) -> None:
         p.time_shift = -float(rng.uniform(*self.lead_range))

@@ -8,12 +8,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from exo_gym.human.anthropometry import SEGMENTS
-
-
-def check_range(name: str, v: tuple[float, float]) -> None:
-    """A (lo, hi) option with 0 <= lo <= hi (a non-pair raises TypeError, reported as a bad option type)."""
-    if len(v) != 2 or not (0.0 <= v[0] <= v[1]) or not np.all(np.isfinite(v)):
-        raise ValueError(f"human option {name} must be (lo, hi) with 0 <= lo <= hi, got {v}")
+from exo_gym.options import check_range  # noqa: F401  (the one range check, re-exported for the parts)
 
 
 @dataclass

@@ -58,10 +58,7 @@ class StrappedRanges:
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            try:
-                check_range(f.name, tuple(float(x) for x in v))
-            except TypeError as e:
-                raise ValueError(f"strapped option {f.name} must be a pair (lo, hi), got {v!r}") from e
+            check_range(f.name, v, what="strapped option")
         if self.body_mass_range[0] <= 0.0 or self.segment_length_scale[0] <= 0.0:
             raise ValueError(
                 f"body_mass_range and segment_length_scale must be > 0, got {self.body_mass_range}, "

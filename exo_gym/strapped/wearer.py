@@ -28,6 +28,7 @@ from controllers.rotations import orientation_error
 from controllers.trajectory import PoseTrajectory, sample_many
 from exo_gym.human.intents import TaskLike, make_intent
 from exo_gym.human.params import HumanParams
+from exo_gym.options import check_range
 from exo_gym.strapped.compose import StrappedModel
 from exo_gym.strapped.coupling import apply_couplings
 from exo_gym.strapped.motor import (
@@ -48,12 +49,10 @@ IK_DT = 0.02
 
 
 def _pair(name: str, v: Any) -> tuple[float, float]:
-    """A (lo, hi) option as two floats, or a ValueError naming the option."""
-    try:
-        lo, hi = (float(x) for x in v)
-    except (TypeError, ValueError):
-        raise ValueError(f"human option {name} must be a pair (lo, hi) of numbers, got {v!r}") from None
-    return lo, hi
+    """A (lo, hi) option as two floats (``exo_gym.options.check_range``: two real numbers, finite, ordered, within
+    bounds), or a ValueError naming the option."""
+    check_range(name, v)
+    return float(v[0]), float(v[1])
 
 
 @dataclass(frozen=True)
