@@ -25,6 +25,21 @@ if "ExoArmResidual-v1" not in registry:
         kwargs={"wearer": "strapped"},
     )
 
+# v2: the v1 envs on the exo as it is built: drives (delay, torque-loop bandwidth, Stribeck friction, optional
+# backlash) and encoders (quantised angles, filtered velocity) calibrated to the paper's hardware (exo_gym.drives)
+if "ExoArm-v2" not in registry:
+    register(
+        id="ExoArm-v2",
+        entry_point="exo_gym.envs.exo_arm_v0:ExoArmEnv",
+        kwargs={"wearer": "strapped", "hardware": "exoarm-v2"},
+    )
+if "ExoArmResidual-v2" not in registry:
+    register(
+        id="ExoArmResidual-v2",
+        entry_point="exo_gym.envs.exo_arm_residual_v0:ExoArmResidualEnv",
+        kwargs={"wearer": "strapped", "hardware": "exoarm-v2"},
+    )
+
 __all__ = [
     "EXO_ARM_5DOF_XML",
     "EXO_ARM_XML",

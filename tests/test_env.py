@@ -193,7 +193,7 @@ def test_determinism_1000_steps():
     assert e1.human.params.body_mass != e2.human.params.body_mass
 
 
-@pytest.mark.parametrize("env_id", ["ExoArm-v0", "ExoArm-v1", "ExoArmResidual-v1"])
+@pytest.mark.parametrize("env_id", ["ExoArm-v0", "ExoArm-v1", "ExoArmResidual-v1", "ExoArm-v2", "ExoArmResidual-v2"])
 def test_gymnasium_and_sb3_checkers_without_warnings(env_id: str):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -201,10 +201,13 @@ def test_gymnasium_and_sb3_checkers_without_warnings(env_id: str):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         # The only accepted warnings: the unbounded observation Box, as in every Gymnasium MuJoCo env, and
-        # Gymnasium's notice that v0 has a newer version (v1, the strapped wearer; v0 stays for the paper).
+        # Gymnasium's notice that v0 and v1 have a newer version (v1, the strapped wearer; v2, the exo on its drives;
+        # v0 stays for the paper, v1 for the ideal exo).
         warnings.filterwarnings("ignore", message=r".*Box observation space (minimum|maximum) value is .*infinity")
-        warnings.filterwarnings("ignore", message=r".*ExoArm(Residual)?-v0 is out of date.*upgrading to version `v1`")
-        kw = {"episode_duration": 0.5} if env_id.endswith("v1") else {}
+        warnings.filterwarnings(
+            "ignore", message=r".*ExoArm(Residual)?-v[01] is out of date.*upgrading to version `v2`"
+        )
+        kw = {"episode_duration": 0.5} if not env_id.endswith("v0") else {}
         env = gym.make(env_id, **kw)
         check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(gym.make(env_id, **kw).unwrapped, warn=True)
@@ -332,5 +335,5 @@ def test_tabulated_targets_equal_exact_sampling():
 def test_impossible_task_options_are_refused():
     with pytest.raises(ValueError, match="min_forward_x"):
         gym.make("ExoArm-v0", task_options={"min_forward_x": 5.0}).reset(seed=0)
-    with pytest.raises(ValueError, match="invalid or unknown"):
+    with pytest.raises(ValueError, match=r"stiffness_range must be \(lo, hi\), two real numbers"):
         gym.make("ExoArm-v0", human_options={"stiffness_range": 5.0})

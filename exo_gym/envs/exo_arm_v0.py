@@ -17,6 +17,8 @@ from gymnasium.spaces import Box
 
 from controllers.errors import NUMERICAL_ERRORS
 from controllers.rotations import orientation_error, quat_from_mat
+from exo_gym.drives import Drives, Encoders
+from exo_gym.drives.hardware import hardware_config
 from exo_gym.human import HUMAN_MODES, Human, HumanConfig
 from exo_gym.low_level import LowLevelController
 from exo_gym.model import EXO_ARM_XML, EXO_JOINT_NAMES, HANDLE_SITE, ArmSpec, resolve_xml
@@ -237,6 +239,8 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         observe_interaction: bool = False,
         interaction_sensor: dict[str, Any] | None = None,
         interaction_force_weight: float = 0.0,
+        hardware: str = "ideal",
+        hardware_options: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
         if default_camera_config is None:
@@ -265,8 +269,12 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             observe_interaction,
             interaction_sensor,
             interaction_force_weight,
+            hardware,
+            hardware_options,
             **kwargs,
         )
+        self.hardware = hardware_config(hardware, hardware_options)
+        """The drives' and encoders' options (``exo_gym.drives``); None: the ideal exo (v0, v1)."""
         if wearer not in WEARERS:
             raise ValueError(f"wearer must be one of {WEARERS}, got {wearer!r}")
         self.wearer = wearer
@@ -419,6 +427,11 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             success_ori_threshold=float(success_ori_threshold),
         )
         """The frozen step configuration both paths read (``exo_gym.stepping``)."""
+        self.drives = None if self.hardware is None else Drives(n, float(timestep), self.torque_limits)
+        if self.drives is not None:
+            self.drives.capture(self.model)
+        self.encoders = None if self.hardware is None else Encoders(n, float(timestep))
+        """v2: the drives between the command and the joints, the encoders the controllers read (None: ideal)."""
 
         sampler = None  # the numpy tabulation: compiled=False never imports numba
         if self._compiled_requested:
@@ -501,13 +514,21 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site, self._vel6, 0)
         return np.concatenate([self._vel6[3:], self._vel6[:3]])
 
+    def _joints(self) -> tuple[np.ndarray, np.ndarray]:
+        """The exo's joint angles and velocities as the controllers read them: exact (ideal), or the encoders'
+        last reading (v2: quantised angles, filtered velocity)."""
+        n = self.config.n
+        if self.encoders is not None:
+            return self.encoders.q, self.encoders.qd
+        return self.data.qpos[:n], self.data.qvel[:n]
+
     def _obs_from(self, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
         tgt = self.task.target(self.time)
-        n = self.config.n
+        q, qd = self._joints()
         return np.concatenate(
             [
-                self.data.qpos[:n],
-                self.data.qvel[:n],
+                q,
+                qd,
                 tgt.pos,
                 tgt.quat,
                 tgt.twist,
@@ -559,6 +580,9 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
             rec.failure = rec.failure or state_failure(d, self.config.max_joint_velocity)
             return False
         pos, quat = self.handle_pose()
+        n = self.config.n
+        if self.encoders is not None:  # one reading per control period, before the controller runs
+            self.encoders.read(d.qpos[:n])
         if self.low_level_controller is not None:
             ll = self._low_level_torque(pos, quat, action_torque)
             if ll is None:
@@ -569,10 +593,15 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         total = np.clip(wanted, -self.torque_limits, self.torque_limits)
         rec.saturated = total != wanted
         rec.saturated_substeps += bool(rec.saturated.any())
-        n = self.config.n
-        d.ctrl[:n] = total
-        rec.energy += abs(float(total @ d.qvel[:n])) * self.config.dt
         d.qfrc_applied[:] = 0.0
+        if self.drives is not None:  # v2: the command goes through the drives; what they apply acts on the joints
+            applied = self.drives.step(total, d.qpos[:n], d.qvel[:n], m)
+            d.ctrl[:n] = 0.0
+            d.qfrc_applied[:n] = applied
+        else:
+            applied = total
+            d.ctrl[:n] = total
+        rec.energy += abs(float(applied @ d.qvel[:n])) * self.config.dt
         if self._strapped is not None:
             wrench = self._apply_strapped(rec)
         else:
@@ -630,6 +659,9 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     def _setup_compiled(self) -> None:
         """(Re)build the compiled stepper when the low-level controller changed, and bind this episode's tables."""
         if not self._compiled_requested:
+            return
+        if self.drives is not None:
+            self.compiled_reason = "the v2 drives and encoders run on the Python path (no compiled twin yet)"
             return
         if self._myo_chain is not None:
             self.compiled_reason = MYOARM_PYTHON_PATH
@@ -781,6 +813,8 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
                 "human_at_cap": self._human_at_cap(),
             }
         )
+        if self.drives is not None:  # v2: what the drives applied on the joints (info["torque"] is the command)
+            info["drive_torque"] = self.drives.output.copy()
         if self._strapped is not None:
             names = self._strapped.index.couplings
             rms = np.sqrt(rec.interaction_sq / max(rec.interaction_substeps, 1))
@@ -818,6 +852,8 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
     def reset_model(self) -> np.ndarray:
         rng = self.np_random
         self._clear_episode_state()
+        if self.drives is not None:  # every episode starts from the model's own joints (the drives' are set last)
+            self.drives.restore(self.model)
         if self.observe_interaction:  # the sensors' biases of the episode (drawn first; none without the option)
             for sensor in self.interaction_sensors:
                 sensor.reset(rng)
@@ -831,6 +867,7 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         self.human.reset(rng, self.task, qpos, n_substeps=self.config.n_episode_substeps + 2)
         self.data.qfrc_applied[:] = 0.0
         self.set_state(qpos, qvel)  # mj_forward: kinematics current
+        self._reset_hardware(rng)
         obs = self._get_obs()
         self._last_obs = obs
         return obs
@@ -847,13 +884,30 @@ class ExoArmEnv(SceneDecorations, MujocoEnv, utils.EzPickle):
         qvel[:n] = qd_exo
         self.data.qfrc_applied[:] = 0.0
         self.set_state(qpos, qvel)
+        self._reset_hardware(rng)
         obs = self._get_obs()
         self._last_obs = obs
         return obs
 
+    def _reset_hardware(self, rng: np.random.Generator) -> None:
+        """v2: this episode's drives and encoders (drawn last, so the rest of the episode's draws are v1's)."""
+        if self.hardware is None:
+            return
+        self.hardware_params = self.hardware.draw(rng, self.config.n)
+        hp = self.hardware_params
+        self.drives.reset(hp, self.model, self.data)
+        self.encoders.reset(
+            hp.encoder_bits, hp.velocity_filter_hz, hp.encoder_noise_counts, self.data.qpos[: self.config.n], rng
+        )
+        if self.drives.backlash:
+            mujoco.mj_forward(self.model, self.data)
+
     def _get_reset_info(self) -> dict[str, Any]:
         human = self.human.summary() if self._strapped is not None else self.human.params.summary()
-        return {"human": human, "task": self.task.summary(), "time": 0.0}
+        info = {"human": human, "task": self.task.summary(), "time": 0.0}
+        if self.hardware is not None:
+            info["hardware"] = self.hardware_params.summary()
+        return info
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         check_reset_options(options)
