@@ -1,0 +1,165 @@
+"""ExoArm-v2 calibrated to the paper's hardware (issue 28; docs/design.md §11).
+
+The paper's ExoArm-v2 under VDC-NAL at the paper's gains (ξ = 25, K_B = 1.2, k_a = 0.1, γ = γ_a = 10), a person
+holding the handle: 11.3 ± 1 mm and 1.06 ± 0.25° (position and orientation RMSE, mean ± std of 6 repetitions).
+The v2 drives take their values from sources (``exo_gym.drives.hardware``); at most two are fitted here, on
+tuning episodes (seeds 1000…), so that the same controller at the same gains on ExoArmResidual-v2 (zero residual)
+gives the paper's figures: the dry friction of the large drives (``coulomb_nm``, sourced 2.787 N·m at the elbow)
+and the wrist's share of it (``wrist_factor``, 0.2 an assumption: smaller drives). The fit minimises
+J = ((pos − 11.3)/1.0)² + ((ori − 1.06)/0.25)² over a grid, among the points without a limit cycle (saturation
+≤ 1 %, no unstable episode); the fitted values are then evaluated on ≥ 30
+held-out episodes (seeds 0…) beside v1 (the ideal exo) at the same gains, and written to
+``results/calibration_v2/results.json``.
+
+    python -m exo_gym.experiments.calibration [--coulomb 1.8 2.0 2.2] [--wrist 0.05 0.1] [--episodes 30]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+PAPER = {"pos_rmse_mm": (11.3, 1.0), "ori_rmse_deg": (1.06, 0.25)}
+"""The paper's hardware result at its gains: (mean, std over 6 repetitions), Hejrati & Mattila 2022, Sec. IV."""
+FITTED = ("coulomb_nm", "wrist_factor")
+TUNING_SEED = 1000
+MAX_SATURATION = 0.01
+"""A point whose torques sit at a limit in more than 1 % of the substeps is a limit cycle held by the clip (the
+wrist with little friction under the loop's delay at the paper's gains), not a tracking result: not eligible."""
+HELD_OUT_SEED = 0
+
+
+def evaluate(seeds: list[int], hardware: str, hardware_options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """VDC-NAL at the paper's gains on ExoArmResidual-v1's wearer (zero residual, the follow intent, 10 s) with
+    ``hardware``: the episodes' summary (``exo_gym.experiments.metrics.summarize``) and its per-episode RMSEs."""
+    from exo_gym.experiments.metrics import summarize
+    from exo_gym.experiments.rollout import make_env, run_episode
+
+    kw: dict[str, Any] = {"hardware": hardware}
+    if hardware_options:
+        kw["hardware_options"] = hardware_options
+    env, ctl = make_env("vdc-nal", env_id="ExoArm-v1", **kw)
+    zero = np.zeros(env.action_space.shape, np.float32)
+    logs = [run_episode(env, lambda _o: zero, s) for s in seeds]
+    env.close()
+    out = summarize(logs, ctl)
+    per = [lg.metrics() for lg in logs]
+    out["per_episode"] = {k: [float(m[k]) for m in per] for k in ("pos_rmse_mm", "ori_rmse_deg")}
+    return out
+
+
+def distance(summary: dict[str, Any]) -> float:
+    """J: the squared distance to the paper's means in units of its standard deviations."""
+    return float(sum(((summary[f"{k}_mean"] - mean) / std) ** 2 for k, (mean, std) in PAPER.items()))
+
+
+def bootstrap_ci(x: list[float], seed: int = 0, reps: int = 2000) -> list[float]:
+    """95 % percentile bootstrap interval of the mean over episodes."""
+    a = np.asarray(x, dtype=float)
+    rng = np.random.default_rng(seed)
+    means = a[rng.integers(0, len(a), (reps, len(a)))].mean(axis=1)
+    return [float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))]
+
+
+def calibrate(coulomb: list[float], wrist: list[float], tuning: int, episodes: int, out: Path) -> dict[str, Any]:
+    """The grid on the tuning episodes, then the best point and v1 on the held-out episodes; saved as it goes."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.json"
+    result: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+    result.update(
+        {
+            "paper": {k: {"mean": m, "std": s} for k, (m, s) in PAPER.items()},
+            "fitted": list(FITTED),
+            "controller": "vdc-nal at the paper's gains, zero residual",
+            "env": "ExoArmResidual-v2 (ExoArmResidual-v1 with hardware='exoarm-v2')",
+            "tuning_seeds": list(range(TUNING_SEED, TUNING_SEED + tuning)),
+            "held_out_seeds": list(range(HELD_OUT_SEED, HELD_OUT_SEED + episodes)),
+        }
+    )
+    grid = result.setdefault("grid", [])
+    done = {(g["coulomb_nm"], g["wrist_factor"]) for g in grid}
+    for c, w in itertools.product(coulomb, wrist):
+        if (c, w) in done:
+            continue
+        t0 = time.time()
+        s = evaluate(result["tuning_seeds"], "exoarm-v2", {"coulomb_nm": c, "wrist_factor": w})
+        row = {
+            "coulomb_nm": c,
+            "wrist_factor": w,
+            "pos_rmse_mm": s["pos_rmse_mm_mean"],
+            "ori_rmse_deg": s["ori_rmse_deg_mean"],
+            "saturation": s["saturation"],
+            "unstable": s["unstable"],
+            "J": distance(s),
+        }
+        grid.append(row)
+        path.write_text(json.dumps(result, indent=2))
+        print(
+            f"grid F_c {c:g} N·m, wrist ×{w:g}: {row['pos_rmse_mm']:.2f} mm, {row['ori_rmse_deg']:.2f}°, "
+            f"J {row['J']:.2f} ({time.time() - t0:.0f} s)",
+            flush=True,
+        )
+    feasible = [g for g in grid if g["unstable"] == 0 and g["saturation"] <= MAX_SATURATION]
+    if not feasible:
+        raise ValueError(f"no grid point tracks without a limit cycle (saturation ≤ {MAX_SATURATION:.0%}): widen it")
+    best = min(feasible, key=lambda g: g["J"])
+    result["best"] = {k: best[k] for k in FITTED}
+    for name, hardware, options in (
+        ("v2", "exoarm-v2", result["best"]),
+        ("v1", "ideal", None),
+    ):
+        key = f"held_out_{name}"
+        if result.get(key, {}).get("options") == options and len(result[key].get("seeds", [])) == episodes:
+            continue
+        t0 = time.time()
+        s = evaluate(result["held_out_seeds"], hardware, options)
+        result[key] = {
+            "options": options,
+            "seeds": s["seeds"],
+            "pos_rmse_mm": {"mean": s["pos_rmse_mm_mean"], "std": s["pos_rmse_mm_std"]},
+            "ori_rmse_deg": {"mean": s["ori_rmse_deg_mean"], "std": s["ori_rmse_deg_std"]},
+            "pos_rmse_mm_ci95": bootstrap_ci(s["per_episode"]["pos_rmse_mm"]),
+            "ori_rmse_deg_ci95": bootstrap_ci(s["per_episode"]["ori_rmse_deg"]),
+            "saturation": s["saturation"],
+            "unstable": s["unstable"],
+            "per_episode": s["per_episode"],
+        }
+        path.write_text(json.dumps(result, indent=2))
+        r = result[key]
+        print(
+            f"held-out {name}: {r['pos_rmse_mm']['mean']:.2f} ± {r['pos_rmse_mm']['std']:.2f} mm, "
+            f"{r['ori_rmse_deg']['mean']:.2f} ± {r['ori_rmse_deg']['std']:.2f}° ({time.time() - t0:.0f} s)",
+            flush=True,
+        )
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--coulomb", type=float, nargs="+", default=[1.8, 2.0, 2.2], help="F_c grid (N·m, joints 1–4)")
+    p.add_argument("--wrist", type=float, nargs="+", default=[0.05, 0.1, 0.2], help="the wrist's share grid")
+    p.add_argument("--tuning", type=int, default=5, help="tuning episodes of the grid (default: 5)")
+    p.add_argument("--episodes", type=int, default=30, help="held-out episodes (default: 30)")
+    p.add_argument("--out", type=Path, default=Path("results/calibration_v2"), help="folder of results.json")
+    args = p.parse_args(argv)
+    for name in ("coulomb", "wrist"):
+        values = getattr(args, name)
+        if len(set(values)) != len(values) or min(values) < 0.0:
+            p.error(f"--{name} takes distinct values >= 0, got {values}")
+    if args.episodes < 1 or args.tuning < 1:
+        p.error("--episodes and --tuning must be >= 1")
+    if args.out.exists() and not args.out.is_dir():
+        p.error(f"--out {args.out} is a file")
+    calibrate(args.coulomb, args.wrist, args.tuning, args.episodes, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
