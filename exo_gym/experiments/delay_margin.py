@@ -1,0 +1,146 @@
+"""The delay margin of a controller at its gains (issue 28; docs/design.md §11): the largest measurement-to-torque
+delay (control periods of 1 ms) at which it still tracks without a limit cycle on the v2 exo, all its other
+hardware at the nominal values: every episode stable and at most ``MAX_SATURATION`` of the substeps with a torque
+at its limit (a limit cycle held by the clip shows as saturation long before anything diverges).
+
+A gain that only an ideal machine could run has a margin below the nominal delay of one period; the margin is
+searched upward from zero delay and stops at the first delay that fails (a margin is the largest delay of an
+unbroken run of passing delays, so a later lucky pass does not count).
+
+    python -m exo_gym.experiments.delay_margin --controller vdc-nal [--controller-kwargs JSON] [--max-delay 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+import numpy as np
+
+MAX_SATURATION = 0.01
+SEED = 60_000  # the margin's own episodes: neither the tuning (50 000…) nor the held-out (0…) ones
+
+
+def delay_run(
+    controller: str,
+    delay: int,
+    seeds: list[int],
+    controller_kwargs: dict[str, Any] | None = None,
+    duration: float = 5.0,
+    hardware_options: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The episodes of ``controller`` on ExoArmResidual-v2 (zero residual) with the loop delayed ``delay``
+    periods: saturation, unstable episodes, position RMSE."""
+    from exo_gym.experiments.metrics import summarize
+    from exo_gym.experiments.rollout import make_env, run_episode
+
+    options = {**(hardware_options or {}), "delay_steps": int(delay)}
+    env, ctl = make_env(
+        controller,
+        env_id="ExoArm-v1",
+        controller_kwargs=controller_kwargs,
+        episode_duration=duration,
+        hardware="exoarm-v2",
+        hardware_options=options,
+    )
+    zero = np.zeros(env.action_space.shape, np.float32)
+    logs = [run_episode(env, lambda _o: zero, s) for s in seeds]
+    env.close()
+    s = summarize(logs, ctl)
+    ok = s["unstable"] == 0 and s["saturation"] <= MAX_SATURATION
+    return {
+        "delay_steps": int(delay),
+        "saturation": s["saturation"],
+        "unstable": s["unstable"],
+        "pos_rmse_mm": s["pos_rmse_mm_mean"],
+        "tracks": bool(ok),
+    }
+
+
+def delay_margin(
+    controller: str,
+    controller_kwargs: dict[str, Any] | None = None,
+    max_delay: int = 8,
+    episodes: int = 2,
+    duration: float = 5.0,
+    hardware_options: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The margin (−1: it fails even without delay) and every tried delay's row."""
+    seeds = list(range(SEED, SEED + episodes))
+    rows, margin = [], -1
+    for d in range(max_delay + 1):
+        row = delay_run(controller, d, seeds, controller_kwargs, duration, hardware_options)
+        rows.append(row)
+        if not row["tracks"]:
+            break
+        margin = d
+    return {
+        "controller": controller,
+        "controller_kwargs": controller_kwargs or {},
+        "delay_margin_steps": margin,
+        "delay_margin_ms": float(margin),  # one control period is 1 ms
+        "below_nominal": margin < 1,
+        "max_delay": max_delay,
+        "seeds": seeds,
+        "duration_s": duration,
+        "rows": rows,
+    }
+
+
+def margins_of_points(points: list[str], out: str, max_delay: int = 8, episodes: int = 2) -> dict[str, Any]:
+    """The margin of every controller at its default (the paper's) gains and at every wearable point given
+    (``exo-gym wearable``'s ``points/<family>.json``), saved to ``out`` as it goes."""
+    from pathlib import Path
+
+    from exo_gym.control import CONTROLLER_NAMES
+
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    result: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {"rows": {}}
+    result.update({"max_saturation": MAX_SATURATION, "hardware": "exoarm-v2 (nominal) with the delay varied"})
+    todo = [(f"{name} (default gains)", name, None) for name in CONTROLLER_NAMES if name != "vdc-projection"]
+    for f in points:
+        wp = json.loads(Path(f).read_text())["wearable_point"]
+        todo.append((f"{wp['controller']} (wearable point)", wp["controller"], wp["controller_kwargs"]))
+    for label, name, kwargs in todo:
+        if label in result["rows"]:
+            continue
+        m = delay_margin(name, kwargs, max_delay, episodes)
+        result["rows"][label] = m
+        path.write_text(json.dumps(result, indent=2))
+        print(f"{label}: delay margin {m['delay_margin_steps']} ms", flush=True)
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--controller", default="vdc-nal", help="a controller of exo_gym.control.CONTROLLER_NAMES")
+    p.add_argument("--controller-kwargs", type=json.loads, default=None, help="its gains as JSON")
+    p.add_argument("--max-delay", type=int, default=8, help="the largest delay tried (periods; default 8)")
+    p.add_argument("--episodes", type=int, default=2, help="episodes per delay (default 2)")
+    p.add_argument("--duration", type=float, default=5.0, help="episode duration (s; default 5)")
+    p.add_argument("--points", nargs="*", default=None, help="wearable points: every family's margin into --out")
+    p.add_argument("--out", default="results/delay_margin_v2/results.json", help="with --points: the results file")
+    args = p.parse_args(argv)
+    if args.points is not None:
+        margins_of_points(args.points, args.out, args.max_delay, args.episodes)
+        return 0
+    from exo_gym.control import CONTROLLER_NAMES
+
+    if args.controller not in CONTROLLER_NAMES:
+        p.error(f"--controller must be one of {CONTROLLER_NAMES}, got {args.controller!r}")
+    if not 0 <= args.max_delay <= 100 or args.episodes < 1 or not 0 < args.duration <= 1000:
+        p.error("--max-delay in 0…100, --episodes >= 1, --duration in (0, 1000]")
+    print(
+        json.dumps(
+            delay_margin(args.controller, args.controller_kwargs, args.max_delay, args.episodes, args.duration),
+            indent=2,
+        )
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
