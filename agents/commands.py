@@ -10,44 +10,32 @@ writable, each ``--agent`` loadable) before the evaluation starts, so a bad one 
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from agents.loading import load_agent
-
-
-def check_output_dir(out: str) -> str | None:
-    """Why ``out`` cannot be the output directory (None if it can: it exists or was created, and is writable)."""
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        return f"{out} exists and is not a directory"
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
-            pass
-    except OSError as exc:
-        return f"{out} is not a writable directory ({exc.strerror or exc})"
-    return None
+from exo_gym.experiments.commandline import check_build, check_duration, check_output_dir
 
 
 def _parse_checked(build_parser: Any, argv: Sequence[str] | None, name: str) -> tuple[Any, Any]:
-    """(parser, args) of an evaluating command: ``--episodes`` >= 1, ``--duration`` > 0, and ``--out`` resolved
-    (numbered ``runs/<name>_NNN`` by default), each a usage error otherwise."""
-    from exo_gym.experiments.commandline import resolve_out
+    """(parser, args) of an evaluating command: ``--episodes`` >= 1, ``--duration`` an episode length
+    (``check_duration``), and ``--out`` resolved (numbered ``runs/<name>_NNN`` by default) and writable
+    (``check_output_dir``, which creates nothing), each a usage error otherwise."""
+    from exo_gym.experiments.commandline import checked_out
 
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
-    if not args.duration > 0:
-        parser.error(f"--duration must be > 0 s, got {args.duration}")
-    try:
-        args.out = str(resolve_out(args.out, name))
-    except ValueError as exc:
-        parser.error(str(exc))
+    if (why := check_duration(args.duration)) is not None:
+        parser.error(why)
+    args.out = checked_out(parser, args.out, name)
     return parser, args
+
+
+def _check_video_dir(parser: Any, video: str | None) -> None:
+    if video is not None and (why := check_output_dir(video)) is not None:
+        parser.error(f"--video {why}")
 
 
 def evaluate_baseline(argv: Sequence[str] | None = None) -> dict[str, Any]:
@@ -55,8 +43,19 @@ def evaluate_baseline(argv: Sequence[str] | None = None) -> dict[str, Any]:
     from exo_gym.experiments.evaluation import build_parser, run
 
     parser, args = _parse_checked(build_parser, argv, "baseline")
-    if (why := check_output_dir(args.out)) is not None:
-        parser.error(f"--out {why}")
+    _check_video_dir(parser, args.video)
+    if args.xml_file is not None:
+        from exo_gym.experiments.rollout import make_env
+        from exo_gym.model import resolve_xml
+
+        try:
+            args.xml_file = resolve_xml(args.xml_file)
+        except ValueError as exc:
+            parser.error(f"--xml-file: {exc}")
+        for name in args.controllers:  # the arm as each controller's env reads it, before any episode
+            build = lambda n=name: make_env(n, env_id=args.env, xml_file=args.xml_file, episode_duration=0.1)[0]
+            if (why := check_build(build, f"--xml-file {args.xml_file}: {name} on {args.env}")) is not None:
+                parser.error(why)
     agents = {}
     for run_dir in args.agent:
         label = f"agent:{os.path.basename(os.path.normpath(run_dir))}"

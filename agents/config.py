@@ -113,6 +113,7 @@ class TrainConfig:
                     f"{env_id_of(self.base, self.version)} (start a new run for that env)"
                 )
             self.version = before
+            check_resumed_seed(self)
             self.env_kwargs = resumed_env_kwargs(self)
             self.hyperparams_overrides = resumed_overrides(self)
         if self.version is None:
@@ -137,6 +138,48 @@ class TrainConfig:
     def criterion(self) -> FlatCriterion:
         """The learning-curve flattening criterion of the run (``agents.convergence``)."""
         return FlatCriterion(self.flat_pct, self.flat_evals)
+
+
+def read_run_config(out: str | Path) -> dict[str, Any] | None:
+    """The config.json of the run in ``out`` (the trainer's summary: a JSON object whose ``config`` is an object,
+    the run's ``TrainConfig``), or None if it has none yet; a ValueError naming the file if it cannot be read or is
+    not of that shape. Every reader of a run's config.json on a resume goes through here."""
+    path = Path(str(out)) / "config.json"
+    if not path.exists():
+        return None
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"--resume: {path} is unreadable ({exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("config"), dict):
+        if not isinstance(data, dict):
+            shape = f"it is a JSON {_json_kind(data)}"
+        else:
+            shape = f"its 'config' is a JSON {_json_kind(data['config'])}" if "config" in data else "it has no 'config'"
+        raise ValueError(
+            f"--resume: {path} is not a run's config.json (a JSON object with the run's settings under 'config'; "
+            f"{shape}); restore it, or start a new run"
+        )
+    return data
+
+
+def check_resumed_seed(cfg: TrainConfig) -> None:
+    """A resume continues the run's own seed (config.json's ``config.seed``; its training episodes and the
+    model's randomness follow it): another one is refused (a ValueError naming both), so that the run's record
+    stays true."""
+    data = read_run_config(cfg.out)
+    before = None if data is None else data["config"].get("seed")
+    if before is not None and before != cfg.seed:
+        raise ValueError(
+            f"--resume: the run in {cfg.out} trains with seed {before!r}; it cannot continue with seed {cfg.seed!r} "
+            "(leave --seed out to keep the run's, or start a new run)"
+        )
+
+
+def _json_kind(value: Any) -> str:
+    """The JSON name of a parsed value's kind (object, array, string, number, boolean, null)."""
+    kinds = ((bool, "boolean"), (dict, "object"), (list, "array"), (str, "string"), (int | float, "number"))
+    return next((name for kind, name in kinds if isinstance(value, kind)), "null")
 
 
 def resumed_env_kwargs(cfg: TrainConfig) -> dict[str, Any]:
@@ -187,11 +230,9 @@ def resumed_overrides(cfg: TrainConfig) -> dict[str, Any]:
 
 def recorded_version(cfg: TrainConfig) -> str:
     """The env version of the run in ``cfg.out``: its config.json's (a run made before versions trained on v0)."""
-    path = Path(str(cfg.out)) / "config.json"
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return "v1"  # no run yet (agents.training names an unreadable config.json)
+    data = read_run_config(cfg.out)
+    if data is None:
+        return "v1"  # no run yet
     env_id = str(data.get("env_id", ""))
     return "v1" if env_id.endswith("-v1") else "v0"
 
@@ -200,13 +241,10 @@ def check_resumable_base(cfg: TrainConfig) -> None:
     """A run made before ``base`` named its controller has base "vdc-nal" and no controller in its env_kwargs, and
     ran the residual env's default, vdc-nal-robust: resuming it under today's names would switch the law (or be
     refused as another base), so it is refused here with the reason."""
-    path = Path(str(cfg.out)) / "config.json"
-    if not path.is_file():
+    data = read_run_config(cfg.out)  # a ValueError naming the file if it is not a run's config.json
+    if data is None:
         return
-    try:
-        before = json.loads(path.read_text())["config"]
-    except (ValueError, KeyError, TypeError):
-        return  # agents.training names an unreadable config.json
+    before = data["config"]
     if before.get("base") == "vdc-nal" and "controller" not in (before.get("env_kwargs") or {}):
         raise ValueError(
             f"--resume: the run in {cfg.out} was made when --base vdc-nal meant the residual env with its default "

@@ -291,10 +291,12 @@ def base_row_label(args: argparse.Namespace) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from exo_gym.experiments.commandline import resolve_out
+    from exo_gym.experiments.commandline import check_seeds, resolve_out
 
     p = build_parser()
     args = p.parse_args(argv)
+    if args.seeds is not None and (why := check_seeds(args.seeds)) is not None:
+        p.error(why)
     try:
         args.out = str(resolve_out(args.out, "headline"))
     except ValueError as exc:

@@ -402,18 +402,19 @@ def main(argv: list[str] | None = None) -> int:
     """Run the recipe's commands of the chosen sections (stopping at the first that fails), then the README."""
     from agents.cli import run_command
     from exo_gym.experiments.commandline import numbered_dir
+    from exo_gym.experiments.readme_tables import check_inputs
 
     p = build_parser()
     args = p.parse_args(argv)
     readme = Path(args.readme)
-    if not args.dry_run:
-        if not readme.is_file() or "<!-- BEGIN:baseline -->" not in readme.read_text():
-            p.error(
-                f"--readme {args.readme} is not the project's README (no <!-- BEGIN:baseline --> marker); "
-                "run from the clone's top level"
-            )
-        if Path(args.results).exists() and not Path(args.results).is_dir():
-            p.error(f"--results {args.results} exists and is not a directory")
+    # the same checks with --dry-run: it lists what a run would do, and a run would refuse these
+    if not readme.is_file() or "<!-- BEGIN:baseline -->" not in readme.read_text(errors="replace"):
+        p.error(
+            f"--readme {args.readme} is not the project's README (no <!-- BEGIN:baseline --> marker); "
+            "run from the clone's top level"
+        )
+    if (why := check_inputs(args.results, args.readme)) is not None:
+        p.error(why)
     scratch = numbered_dir(Path("runs"), "results")
     storage = f"sqlite:///{scratch.as_posix()}/optuna.db"
     steps = recipe(args.results.rstrip("/") or ".", storage)

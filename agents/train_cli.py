@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from agents.convergence import FLAT_EVALS, FLAT_PCT, add_flat_options  # noqa: F401  (re-exported, tested equal)
@@ -112,7 +114,13 @@ def build_parser() -> argparse.ArgumentParser:
         "stop training once the learning curve is flat (see --flat-pct, --flat-evals; agents.convergence)",
     )
     p.add_argument("--timesteps", type=int, default=None, help="total env steps (None: the YAML's n_timesteps)")
-    p.add_argument("--seed", type=int, default=0, help="training seed (model and training episodes)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="training seed (model and training episodes) (None: 0 for a new run, the run's own with --resume, "
+        "which refuses another)",
+    )
     p.add_argument("--n-envs", type=int, default=None, help="parallel training envs (None: the YAML's n_envs or 1)")
     p.add_argument(
         "--out",
@@ -190,15 +198,62 @@ def main(argv: list[str] | None = None) -> int:
 
     p = build_parser()
     args = p.parse_args(argv)
+    check_values(p, args)  # before the run directory is claimed: a bad number creates nothing
+    made = missing_parents(args.out)
     try:
         run = claim_run_dir(args.out, args.algo, args.resume, args.force)  # stdlib only: fast
     except RunDirError as exc:
+        remove_if_empty(made)
         print(f"error: {exc}", file=sys.stderr)
         return 2
     try:
         return _main(p, args, run)
     finally:
         run.release()
+        if not run.path.exists():  # the run was abandoned (nothing trained): so are the folders made for it
+            remove_if_empty(made)
+
+
+def check_values(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """The options that are numbers, each a usage error unless in range (no file is read)."""
+    from exo_gym.experiments.commandline import check_duration
+
+    for name in ("timesteps", "n_envs"):
+        if getattr(args, name) is not None and getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    for name in ("eval_freq", "eval_episodes", "checkpoint_freq", "keep_checkpoints"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    if args.learning_starts is not None and args.learning_starts < 0:
+        p.error(f"--learning-starts must be >= 0, got {args.learning_starts}")
+    if args.episode_duration is not None and (why := check_duration(args.episode_duration, "--episode-duration")):
+        p.error(why)
+    if args.residual_scale is not None:
+        if args.base == "none":
+            p.error("--residual-scale needs a controller under the agent, not --base none")
+        if not args.residual_scale > 0:
+            p.error(f"--residual-scale must be > 0, got {args.residual_scale}")
+    if args.interaction_weight is not None and not args.interaction_weight >= 0:
+        p.error(f"--interaction-weight must be >= 0, got {args.interaction_weight}")
+
+
+def missing_parents(out: str) -> list[Path]:
+    """The folders above ``out`` that do not exist yet (deepest first): claiming the run makes them."""
+    missing = []
+    for parent in Path(os.path.normpath(out)).parents:
+        if parent.exists() or parent.is_symlink():
+            break
+        missing.append(parent)
+    return missing
+
+
+def remove_if_empty(folders: list[Path]) -> None:
+    """Remove ``folders`` (deepest first) while they are empty: what a failed start made and left empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 def _main(p: argparse.ArgumentParser, args: argparse.Namespace, run: RunDir) -> int:
@@ -216,14 +271,8 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
     if args.human is not None:
         env_kwargs["human"] = args.human
     if args.episode_duration is not None:
-        if args.episode_duration <= 0:
-            p.error(f"--episode-duration must be > 0 s, got {args.episode_duration}")
         env_kwargs["episode_duration"] = args.episode_duration
     if args.residual_scale is not None:
-        if args.base == "none":
-            p.error("--residual-scale needs a controller under the agent, not --base none")
-        if args.residual_scale <= 0:
-            p.error(f"--residual-scale must be > 0, got {args.residual_scale}")
         env_kwargs["residual_scale"] = args.residual_scale
     if args.controller is not None:  # the old spelling: the base is the controller
         if args.controller not in BASES[:-1]:
@@ -241,8 +290,6 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
     if gains is not None:
         env_kwargs["controller_kwargs"] = gains.kwargs
     if args.interaction_weight is not None:
-        if not args.interaction_weight >= 0:
-            p.error(f"--interaction-weight must be >= 0, got {args.interaction_weight}")
         env_kwargs["interaction_force_weight"] = args.interaction_weight
     if args.xml_file is not None:
         from exo_gym.model import resolve_xml
@@ -251,9 +298,10 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
             env_kwargs["xml_file"] = resolve_xml(args.xml_file)
         except ValueError as exc:
             p.error(f"--xml-file: {exc}")
-    from agents.config import ENV_IDS, TrainConfig, load_hyperparams
+    from agents.config import ENV_IDS, TrainConfig, check_hyperparams_file, load_hyperparams, read_run_config
     from agents.training import train
 
+    note = None  # said once every check passed: an error comes first and alone
     if args.learning_starts is None and args.timesteps is not None:  # a short run just works: lower it, say so
         try:
             starts = load_hyperparams(ENV_IDS[args.base], args.algo, args.hyperparams).get("learning_starts")
@@ -261,10 +309,9 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
             starts = None  # a bad file is reported by the configuration's check below
         if isinstance(starts, int) and starts >= args.timesteps:
             args.learning_starts = args.timesteps // 2
-            print(
+            note = (
                 f"note: learning_starts lowered from {starts} (the hyperparameters) to {args.learning_starts}, half "
-                f"of --timesteps {args.timesteps}, so that the run learns (--learning-starts N sets it)",
-                file=sys.stderr,
+                f"of --timesteps {args.timesteps}, so that the run learns (--learning-starts N sets it)"
             )
     overrides: dict = {}
     if args.agent_tuning is not None:
@@ -277,7 +324,12 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
         if args.env is None and args.resume:  # a resume continues on the run's own version
             from agents.config import TrainConfig, recorded_version
 
-            version = recorded_version(TrainConfig(base=args.base, out=args.out))
+            try:
+                version = recorded_version(TrainConfig(base=args.base, out=args.out))
+            except ValueError as exc:
+                run.abandon()
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
         try:
             tuned = read_agent_tuning(args.agent_tuning, args.algo, env_id_of(args.base, version))
         except ValueError as exc:
@@ -287,12 +339,16 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
         env_kwargs = {**tuned.env_kwargs, **env_kwargs}  # an explicit --residual-scale wins
         overrides = dict(tuned.hyperparams)
     try:
+        seed = args.seed
+        if seed is None:  # a new run's 0, or the run's own on a resume (another one is refused)
+            before = read_run_config(run.path) if run.mode == "resume" else None
+            seed = (before or {}).get("config", {}).get("seed", 0)
         cfg = TrainConfig(
             algo=args.algo,
             hyperparams_overrides=overrides,
             base=args.base,
             timesteps=args.timesteps,
-            seed=args.seed,
+            seed=seed,
             n_envs=args.n_envs,
             out=args.out,
             resume=args.resume,
@@ -312,14 +368,30 @@ def _checked_main(p: argparse.ArgumentParser, args: argparse.Namespace, run: Run
             flat_pct=args.flat_pct,
             flat_evals=args.flat_evals,
         )
+        if args.xml_file is not None:  # the arm as the run's env reads it (MuJoCo's warnings held back)
+            import gymnasium as gym
+
+            import exo_gym  # noqa: F401  (registers the envs)
+            from exo_gym.experiments.commandline import check_build
+
+            kw = {k: v for k, v in cfg.env_kwargs.items() if k != "controller_kwargs"}  # gains: checked below
+            build = lambda: gym.make(cfg.env_id, **{**kw, "episode_duration": 0.1})
+            if (why := check_build(build, f"--xml-file {args.xml_file}: {cfg.env_id}")) is not None:
+                raise ValueError(why)
         if gains is not None:  # the gains' shapes and ranges, before the run starts
             from agents.base_gains import check_gains_build
 
             check_gains_build(cfg.env_id, gains, cfg.env_kwargs)
+        ls = {} if cfg.learning_starts is None else {"learning_starts": cfg.learning_starts}
+        check_hyperparams_file(
+            cfg.env_id, cfg.algo, cfg.hyperparams, cfg.timesteps, cfg.n_envs, {**cfg.hyperparams_overrides, **ls}
+        )  # as agents.training checks them, so that the note below follows every check
     except ValueError as exc:
         run.abandon()
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if note is not None:
+        print(note, file=sys.stderr)
     try:
         summary = train(cfg, run)
     except ValueError as exc:

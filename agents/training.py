@@ -150,11 +150,13 @@ def _tensorboard_dir(out: Path) -> str | None:
 def _earlier_train_wall(out: Path) -> float | None:
     """The training wall time of the run's earlier sessions (config.json's ``train_wall_s_total``, or
     ``train_wall_s`` of a run that predates it); None when the last session ended without writing it."""
+    from agents.config import read_run_config
+
     try:
-        before = json.loads((out / "config.json").read_text())
-    except (OSError, ValueError):
+        before = read_run_config(out)
+    except ValueError:
         return None
-    if before.get("status") == "training":  # the last session ended without writing its summary (killed)
+    if before is None or before.get("status") == "training":  # the last session ended without its summary (killed)
         return None
     total = before.get("train_wall_s_total", before.get("train_wall_s") if before.get("resumed_from") is None else None)
     return float(total) if isinstance(total, int | float) else None
@@ -162,12 +164,11 @@ def _earlier_train_wall(out: Path) -> float | None:
 
 def _resume_point(out: Path, cfg: TrainConfig, normalize: bool, off_policy: bool, n_envs: int) -> CheckpointSet:
     """The checkpoint set to resume from, after checking the earlier run matches and nothing is missing."""
-    previous = out / "config.json"
-    if previous.exists():
-        try:
-            before = json.loads(previous.read_text())["config"]
-        except (ValueError, KeyError) as exc:
-            raise ValueError(f"--resume: {previous} is unreadable ({exc})") from None
+    from agents.config import read_run_config
+
+    run_config = read_run_config(out)  # a ValueError naming config.json if it is not a run's
+    if run_config is not None:
+        before = run_config["config"]
         for key, now in (("algo", cfg.algo), ("base", cfg.base), ("n_envs", n_envs)):
             if before.get(key) is not None and before.get(key) != now:
                 raise ValueError(f"--resume: the run in {out} has {key}={before[key]!r}, this one {now!r}")

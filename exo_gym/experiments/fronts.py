@@ -26,16 +26,19 @@ import argparse
 import math
 import time
 import warnings
+from pathlib import Path
 from typing import Any
 
 from exo_gym.experiments import search_spaces as spaces
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, check_seeds, checked_out
 from exo_gym.experiments.tuning import (
     ORI_WEIGHT_MM_PER_DEG,
     TUNING_SEED,
     StorageError,
     check_storage_url,
-    sqlite_parent,
+    check_study_name,
+    prepare_storage,
+    storage_failure,
 )
 
 OBJECTIVES = ("tracking_J", "rms_interaction_force_N")
@@ -97,11 +100,18 @@ def open_front_study(name: str, storage: str, seed: int, config: dict[str, Any] 
     """Create or join a two-objective study with a seeded multivariate TPE that honours the constraints (it reads
     the trials' ``set_constraint`` values); ``config`` is kept in the study and a resume must match it."""
     import optuna
+    from sqlalchemy.exc import SQLAlchemyError
 
-    if (why := check_storage_url(storage)) is not None:
-        raise StorageError(f"--storage {why}")
-    if (parent := sqlite_parent(storage)) is not None:
-        parent.mkdir(parents=True, exist_ok=True)
+    prepare_storage(storage)
+    try:
+        return _open_front_study(name, storage, seed, config)
+    except (SQLAlchemyError, optuna.exceptions.StorageInternalError, ImportError) as exc:
+        raise storage_failure(storage, exc) from None
+
+
+def _open_front_study(name: str, storage: str, seed: int, config: dict[str, Any] | None) -> tuple[Any, bool]:
+    import optuna
+
     try:
         study = optuna.create_study(
             study_name=name,
@@ -261,12 +271,19 @@ def build_parser() -> argparse.ArgumentParser:
 def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     if args.trials < 1 or args.episodes < 1:
         p.error(f"--trials and --episodes must be >= 1, got {args.trials}, {args.episodes}")
-    if len(set(args.seeds)) != len(args.seeds):
-        p.error(f"--seeds must differ, got {args.seeds}")
+    if (why := check_seeds(args.seeds)) is not None:
+        p.error(why)
+    reason = "study names (PREFIX-FAMILY-sSEED) follow the rule of exo-gym tune --study"
+    if (why := check_study_name(args.prefix, "prefix", reason)) is not None:
+        p.error(f"--prefix: {why}")
+    for family in args.family:  # and the names made from it
+        for seed in args.seeds:
+            if (why := check_study_name(study_name(family, seed, args.prefix, args.env), reason=reason)) is not None:
+                p.error(f"--prefix: {why}")
     if not 0.0 <= args.max_saturation < 1.0:
         p.error(f"--max-saturation must be a fraction in [0, 1), got {args.max_saturation}")
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        p.error(f"--duration must be > 0 s, got {args.duration}")
+    if (why := check_duration(args.duration)) is not None:
+        p.error(why)
     if args.tuning_seed < 1000:
         p.error(f"--tuning-seed {args.tuning_seed} would overlap the held-out episodes (seeds 0 …)")
     if (why := check_storage_url(args.storage)) is not None:
@@ -279,7 +296,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = build_parser()
     args = p.parse_args(argv)
     check_args(p, args)
-    out = resolve_out(args.out, "fronts")
+    out = Path(checked_out(p, args.out, "fronts"))  # before the studies: the reports are written after them
     reports = {}
     for family in args.family:
         try:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, checked_out
 
 SENSORS: dict[str, dict[str, float] | None] = {
     "no sensor (paper: F_r = 0)": None,
@@ -106,12 +106,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
-    if not args.duration > 0:
-        p.error(f"--duration must be > 0 s, got {args.duration}")
-    try:
-        args.out = str(resolve_out(args.out, "handle_force"))
-    except ValueError as exc:
-        p.error(str(exc))
+    if (why := check_duration(args.duration)) is not None:
+        p.error(why)
+    args.out = checked_out(p, args.out, "handle_force")
     from tqdm.auto import tqdm
 
     t0 = time.time()

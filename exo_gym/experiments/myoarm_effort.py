@@ -15,12 +15,13 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, checked_out
 
 ROWS = ("exo at zero torque", "gravity compensation", "VDC-NAL")
 """The exo's control in each row (the issue's (a)–(c))."""
@@ -189,14 +190,9 @@ def main(argv: Sequence[str] | None = None, agents: Mapping[str, Any] | None = N
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.agent and agents is None:
         parser.error("--agent: run this as `exo-gym myoarm-effort` (agents.commands loads the agents)")
-    if not args.duration > 0:
-        parser.error(f"--duration must be > 0, got {args.duration}")
-    try:
-        out = resolve_out(args.out, "myoarm")
-    except ValueError as exc:
-        parser.error(str(exc))
-    if out.exists() and not out.is_dir():
-        parser.error(f"--out {args.out} exists and is not a directory")
+    if (why := check_duration(args.duration)) is not None:
+        parser.error(why)
+    out = Path(checked_out(parser, args.out, "myoarm"))
     from exo_gym.myoarm.compose import myo_sim_problem
 
     if problem := myo_sim_problem():

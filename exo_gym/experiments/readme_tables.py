@@ -790,12 +790,18 @@ SECTIONS = {
 
 
 def render(readme: str, results_dir: Path) -> tuple[str, list[str]]:
+    """``readme`` with the section of every result file found in ``results_dir`` rewritten, and the sections done;
+    a ValueError naming the file if one is not valid JSON or the README lacks its markers."""
     done = []
     for name, (rel, fn) in SECTIONS.items():
         path = results_dir / rel
         if not path.exists():
             continue
-        body = "\n".join(fn(json.loads(path.read_text()), f"{results_dir.name}/{rel}", results_dir))
+        try:
+            data = json.loads(path.read_text())
+        except ValueError as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        body = "\n".join(fn(data, f"{results_dir.name}/{rel}", results_dir))
         pattern = re.compile(rf"(<!-- BEGIN:{name} -->\n)(?:.*?\n)?(<!-- END:{name} -->)", re.S)
         if not pattern.search(readme):
             raise ValueError(f"README has no <!-- BEGIN:{name} --> … <!-- END:{name} --> markers")
@@ -811,8 +817,28 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--results", default=str(ROOT / "results"), metavar="DIR", help="the saved results")
     p.add_argument("--readme", default=str(ROOT / "README.md"), metavar="FILE", help="the README to rewrite")
     args = p.parse_args(argv)
+    if (why := check_inputs(args.results, args.readme)) is not None:
+        p.error(why)
     path = Path(args.readme)
-    text, done = render(path.read_text(), Path(args.results))
-    path.write_text(text)
+    try:
+        text, done = render(path.read_text(), Path(args.results))
+        path.write_text(text)
+    except ValueError as exc:
+        p.error(str(exc))
+    except OSError as exc:
+        p.error(f"--readme {args.readme}: {exc.strerror or exc}")
     print(f"updated sections: {', '.join(done) or 'none'}")
     return 0
+
+
+def check_inputs(results: str, readme: str) -> str | None:
+    """Why ``results`` and ``readme`` cannot be the results directory and the README whose tables are rewritten
+    from it (None if they can): an existing directory and an existing file (``exo-gym readme`` and
+    ``exo-gym results`` check them before anything runs)."""
+    if not Path(results).is_dir():
+        what = "is not a directory" if Path(results).exists() else "does not exist"
+        return f"--results {results} {what} (the directory of the saved results, results/ of the clone)"
+    if not Path(readme).is_file():
+        what = "is not a file" if Path(readme).exists() else "does not exist"
+        return f"--readme {readme} {what} (the README whose tables are rewritten)"
+    return None

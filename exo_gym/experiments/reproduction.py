@@ -30,7 +30,7 @@ import numpy as np
 from controllers.adaptation import FixedLaw, NaturalAdaptationLaw, ProjectionLaw
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
 from controllers.vdc import VDCController
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, checked_out
 from exo_gym.experiments.evaluation import evaluate_controllers
 from exo_gym.experiments.plots import plot_results
 from exo_gym.experiments.reporting import json_default, print_table, write_json
@@ -293,10 +293,14 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
-    try:
-        args.out = str(resolve_out(args.out, "paper"))
+    for option, seconds in (("--rrr-duration", args.rrr_duration), ("--exo-duration", args.exo_duration)):
+        if (why := check_duration(seconds, option)) is not None:
+            parser.error(why)
+    try:  # the stress run's law, built as run_rrr builds it: its own check of ρ, before any run
+        ProjectionLaw(args.stress_rho, relative_bound=0.9)
     except ValueError as exc:
-        parser.error(str(exc))
+        parser.error(f"--stress-rho {args.stress_rho:g}: {exc}")
+    args.out = checked_out(parser, args.out, "paper")
     if args.fast:
         args.rrr_duration, args.exo_duration, args.episodes = 3.0, 1.0, min(args.episodes, 1)
     os.makedirs(args.out, exist_ok=True)

@@ -14,9 +14,11 @@ If the offset is the payload's weight, it is there with ``passive``, gone with `
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.control import CONTROLLER_NAMES
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, checked_out
 
 CONDITIONS: dict[str, tuple[str, dict[str, Any] | None]] = {
     "intent": ("intent", None),
@@ -38,7 +40,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=10, help="held-out episodes per row (seeds seed, seed+1, …)")
     p.add_argument("--seed", type=int, default=0, help="first held-out seed")
     p.add_argument("--duration", type=float, default=10.0, help="episode duration (simulated s)")
-    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), help="controllers")
+    p.add_argument(
+        "--controllers",
+        nargs="+",
+        default=list(CONTROLLERS),
+        choices=CONTROLLER_NAMES,
+        metavar="NAME",
+        help=f"controllers, of {', '.join(CONTROLLER_NAMES)}",
+    )
     add_out(p, "sag", "results.json")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -50,8 +59,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     p = build_parser()
     args = p.parse_args(argv)
-    if args.episodes < 1 or not args.duration > 0:
-        p.error(f"--episodes must be >= 1 and --duration > 0, got {args.episodes}, {args.duration}")
+    if args.episodes < 1:
+        p.error(f"--episodes must be >= 1, got {args.episodes}")
+    if (why := check_duration(args.duration)) is not None:
+        p.error(why)
+    out = Path(checked_out(p, args.out, "sag"))  # before the episodes: a bad --out costs no evaluation
     rows: dict[str, dict[str, Any]] = {}
     for label, (human, options) in CONDITIONS.items():
         res = evaluate_controllers(
@@ -69,7 +81,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             for c, r in res.items()
         }
         print(label, {c: round(v["pos_mean_z_mm"], 2) for c, v in rows[label].items()})
-    out = resolve_out(args.out, "sag")
     result = {
         "config": {
             "env": "ExoArm-v0",

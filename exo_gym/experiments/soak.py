@@ -20,11 +20,12 @@ import os
 import time
 import traceback
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, checked_out
 from exo_gym.experiments.rollout import ENV_IDS
 
 INTENTS = ("follow", "lead", "reach", "random", "relaxed", "spastic")
@@ -175,16 +176,11 @@ def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
         parser.error(f"--intent {' '.join(bad)}: ExoArm-v0's person has the intents {', '.join(V0_INTENTS)}")
     if args.wearer != "strapped" and args.env != "ExoArm-v1":
         parser.error(f"--wearer {args.wearer}: only ExoArm-v1 has a strapped wearer")
-    if not args.duration > 0:
-        parser.error(f"--duration must be > 0, got {args.duration}")
+    if (why := check_duration(args.duration)) is not None:
+        parser.error(why)
     if not args.name or os.sep in args.name or "/" in args.name:
         parser.error(f"--name must be a file name without a directory, got {args.name!r}")
-    try:
-        out = resolve_out(args.out, "soak")
-    except ValueError as exc:
-        parser.error(str(exc))
-    if out.exists() and not out.is_dir():
-        parser.error(f"--out {args.out} exists and is not a directory")
+    out = Path(checked_out(parser, args.out, "soak"))
     from tqdm.auto import tqdm
 
     cells = [(law, i, a) for law in args.law for i in args.intent for a in args.actions]

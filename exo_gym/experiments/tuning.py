@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from exo_gym.control import PAPER_GAINS
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, check_output_dir, resolve_out
 
 TUNING_SEED = 50_000
 """First tuning episode seed (the held-out seeds are 0, 1, …; RL training 1000 + 100·s; periodic eval 10 000+)."""
@@ -202,20 +202,38 @@ class StorageError(ValueError):
 STUDY_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 """What a study name may be: it names the report file ``OUT/<study>.json``, so it must not be a path."""
 
+STUDY_NAME_MAX = 100
+"""The longest study name (characters): the report's file name ``<study>.json`` must fit a file system's 255."""
 
-def check_study_name(name: str) -> str | None:
-    """Why ``name`` cannot be a study name (None if it can)."""
+
+def check_study_name(
+    name: str, what: str = "study name", reason: str = "it names the report file OUT/<study>.json"
+) -> str | None:
+    """Why ``name`` cannot be a study name (None if it can): the one rule of every command that names studies
+    (``tune --study``; ``fronts --prefix`` and the names PREFIX-FAMILY-sSEED made from it). ``what``: what the
+    name is, ``reason``: why the rule holds for it, for the message."""
     if not STUDY_NAME.match(name) or name in (".", ".."):
         return (
-            f"study name {name!r} must be a name (letters, digits, '_', '.', '-'; not starting with '.' or "
-            "'-'), not a path: it names the report file OUT/<study>.json"
+            f"{what} {name!r} must be a name (letters, digits, '_', '.', '-'; not starting with '.' or "
+            f"'-'), not a path: {reason}"
         )
+    if len(name) > STUDY_NAME_MAX:
+        return f"{what} {name[:20]!r}… is {len(name)} characters long; at most {STUDY_NAME_MAX}: {reason}"
     return None
 
 
+DRIVER_PACKAGES = {"MySQLdb": "mysqlclient", "pymysql": "PyMySQL", "psycopg2": "psycopg2-binary", "pyodbc": "pyodbc"}
+"""The pip package of a database driver module, for the message that names a missing one."""
+
+OPTUNA_TABLE = "version_info"
+"""A table every Optuna RDB storage has: an SQLite file with tables but not this one belongs to something else."""
+
+
 def check_storage_url(storage: str) -> str | None:
-    """Why ``storage`` is not an Optuna storage URL SQLAlchemy can use (None if it is; reachability is checked
-    when the study is opened)."""
+    """Why ``storage`` cannot hold studies that a second run resumes (None if it can; a server's reachability is
+    checked when the study is opened): a database URL of a kind SQLAlchemy knows, whose driver is installed, not an
+    in-memory database (gone when the command ends), and, for an existing SQLite file, a database that is empty or
+    Optuna's (not another application's). Nothing is created or written."""
     from sqlalchemy.engine import make_url
     from sqlalchemy.exc import ArgumentError
 
@@ -224,15 +242,78 @@ def check_storage_url(storage: str) -> str | None:
     except ArgumentError:
         return f"{storage!r} is not a database URL (e.g. sqlite:///runs/tuning/optuna.db, postgresql://user@host/db)"
     try:
-        url.get_dialect()
+        dialect = url.get_dialect()
     except ArgumentError:  # NoSuchModuleError: no such database kind (or its driver is not installed)
         return f"{storage!r}: unknown database kind {url.drivername!r} (or its driver is not installed)"
+    try:
+        dialect.import_dbapi()
+    except ImportError as exc:
+        module = exc.name or str(exc)
+        package = DRIVER_PACKAGES.get(module.split(".")[0], module.split(".")[0])
+        return (
+            f"{storage!r}: the {url.drivername} driver is not installed (no Python module {module!r}; "
+            f"pip install {package}), or use sqlite:///FILE"
+        )
+    if url.get_backend_name() == "sqlite":
+        database = url.database or ""
+        if database in ("", ":memory:") or url.query.get("mode") == "memory":
+            return (
+                f"{storage!r} is an in-memory database: the studies would be lost when the command ends, and a "
+                "second run resumes them from --storage; give a file, e.g. sqlite:///runs/tuning/optuna.db"
+            )
+        return _foreign_sqlite(storage, database)
     return None
+
+
+def _foreign_sqlite(storage: str, database: str) -> str | None:
+    """Why the existing SQLite file ``database`` cannot be a study storage (None if it can: no file yet, an empty
+    one, or Optuna's), read without writing."""
+    import sqlite3
+
+    path = Path(database)
+    if database.startswith("file:") or not path.is_file() or path.stat().st_size == 0:
+        return None
+    try:
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True)
+        try:
+            tables = sorted(r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'"))
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        return f"{storage!r}: {path} is not an SQLite database ({exc}); give a new file"
+    if tables and OPTUNA_TABLE not in tables:
+        shown = ", ".join(tables[:5]) + (f" and {len(tables) - 5} more" if len(tables) > 5 else "")
+        return (
+            f"{storage!r}: {path} is another application's database (tables {shown}; no Optuna {OPTUNA_TABLE!r}); "
+            "give a new file or an Optuna storage"
+        )
+    return None
+
+
+def storage_failure(storage: str, exc: BaseException) -> StorageError:
+    """The one-line ``StorageError`` of a storage that failed when opened or used (a database error, Optuna's
+    ``StorageInternalError`` over one, a missing driver)."""
+    return StorageError(f"--storage {storage}: cannot open the study storage ({_one_line(exc)})")
+
+
+def prepare_storage(storage: str) -> None:
+    """Before a study is opened in ``storage``: ``check_storage_url``, and the folder of an SQLite file made;
+    ``StorageError`` (one line) otherwise."""
+    if (why := check_storage_url(storage)) is not None:
+        raise StorageError(f"--storage {why}")
+    if (parent := sqlite_parent(storage)) is not None:
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StorageError(f"--storage {storage}: cannot create {parent} ({exc.strerror or exc})") from None
 
 
 def _one_line(exc: BaseException) -> str:
     """The first line of a database error (SQLAlchemy's own text without its background link and SQL)."""
-    text = str(getattr(exc, "orig", None) or exc).strip()
+    from optuna.exceptions import StorageInternalError
+
+    cause = exc.__cause__ if isinstance(exc, StorageInternalError) and exc.__cause__ is not None else exc
+    text = str(getattr(cause, "orig", None) or cause).strip()
     return text.splitlines()[0] if text else type(exc).__name__
 
 
@@ -259,13 +340,7 @@ def open_study_created(
     import optuna
     from sqlalchemy.exc import SQLAlchemyError
 
-    if (why := check_storage_url(storage)) is not None:
-        raise StorageError(f"--storage {why}")
-    if (parent := sqlite_parent(storage)) is not None:
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise StorageError(f"--storage {storage}: cannot create {parent} ({exc.strerror or exc})") from None
+    prepare_storage(storage)
     if pruner is None:
         pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=1)
     for attempt in range(_CREATE_ATTEMPTS):
@@ -278,12 +353,14 @@ def open_study_created(
                 return study, True
             except optuna.exceptions.DuplicatedStudyError:
                 return optuna.load_study(study_name=name, storage=storage, sampler=sampler, pruner=pruner), False
-        except SQLAlchemyError as exc:
+        except (SQLAlchemyError, optuna.exceptions.StorageInternalError) as exc:
             # workers starting together on a new database race to create Optuna's tables (or the study row):
             # the loser's transaction fails, and on the next attempt it finds them. Anything else is final.
-            if not _is_creation_race(exc) or attempt == _CREATE_ATTEMPTS - 1:
-                raise StorageError(f"--storage {storage}: cannot open the study storage ({_one_line(exc)})") from None
+            if not _is_creation_race(exc.__cause__ or exc) or attempt == _CREATE_ATTEMPTS - 1:
+                raise storage_failure(storage, exc) from None
             time.sleep(0.5 * (attempt + 1))
+        except ImportError as exc:  # a driver check_storage_url found, that fails when Optuna imports it
+            raise storage_failure(storage, exc) from None
     raise AssertionError("unreachable")
 
 
@@ -367,8 +444,8 @@ def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
             search_space(args.target, args.gamma_min)
         except ValueError as exc:
             p.error(f"--gamma-min: {exc}")
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        p.error(f"--duration must be > 0 s, got {args.duration}")
+    if (why := check_duration(args.duration)) is not None:
+        p.error(why)
     tune, held = (
         range(args.tuning_seed, args.tuning_seed + args.episodes),
         range(args.eval_seed, args.eval_seed + args.eval_episodes),
@@ -379,6 +456,13 @@ def check_args(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         p.error(f"--study: {why}")
     if (why := check_storage_url(args.storage)) is not None:
         p.error(f"--storage {why}")
+    if not args.no_report:  # before the trials: the report is written at the end
+        try:
+            out = resolve_out(args.out, "tuning")
+        except ValueError as exc:
+            p.error(str(exc))
+        if (why := check_output_dir(out)) is not None:
+            p.error(f"--out {why}")
 
 
 def run(args: argparse.Namespace, targets: Mapping[str, Target] | None = None) -> dict[str, Any] | None:

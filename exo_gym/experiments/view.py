@@ -199,10 +199,23 @@ def watch(args: argparse.Namespace, agent: Any = None) -> int:
 def main(argv: Sequence[str] | None = None, agent: Any = None) -> int:
     """``exo-gym view`` / ``scripts/view.py``; ``agent`` is a loaded policy (``.predict``, ``.env_id``,
     ``.env_kwargs``) for ``--agent``."""
+    from exo_gym.experiments.commandline import check_duration, check_output_dir
+
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.speed <= 0 or args.duration <= 0:
-        parser.error(f"--speed and --duration must be > 0, got {args.speed} and {args.duration}")
+    if not args.speed > 0:
+        parser.error(f"--speed must be > 0, got {args.speed}")
+    if (why := check_duration(args.duration)) is not None:
+        parser.error(why)
+    if args.video is not None:
+        from exo_gym.experiments.video import video_env_kwargs
+
+        try:
+            video_env_kwargs(args.width, args.height)
+        except ValueError as exc:
+            parser.error(f"--width {args.width} --height {args.height}: {exc}")
+        if (why := check_output_dir(args.video)) is not None:
+            parser.error(f"--video {why}")
     if args.agent is not None and agent is None:
         parser.error("--agent needs the agent loaded: run exo-gym view --agent RUN_DIR (it uses agents.load_agent)")
     if args.video is not None:

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from exo_gym.experiments import search_spaces as spaces
-from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
+from exo_gym.experiments.commandline import HelpFormatter, add_out, check_duration, checked_out
 from exo_gym.experiments.tuning import ORI_WEIGHT_MM_PER_DEG
 
 REFERENCE = "vdc-nal"
@@ -302,6 +302,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         p.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.force_budget is not None and not (math.isfinite(args.force_budget) and args.force_budget > 0):
         p.error(f"--force-budget must be > 0 N, got {args.force_budget}")
+    if (why := check_duration(args.duration)) is not None:
+        p.error(why)
+    out = Path(checked_out(p, args.out, "wearable"))  # before the held-out episodes
     try:
         reports = load_fronts(args.fronts)
         budget = args.force_budget if args.force_budget is not None else force_budget(reports)
@@ -317,7 +320,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"{tune.start}…{tune.stop - 1}"
         )
     chosen = select(reports, budget)
-    out = resolve_out(args.out, "wearable")
     result: dict[str, Any] = {
         "env": next(iter(reports.values()))["env"],
         "force_budget_N": budget,
