@@ -56,6 +56,16 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "myoarm_effort",
         "the muscled wearer's effort under a passive exo, gravity compensation, VDC-NAL and agents (needs myo-sim)",
     ),
+    "calibrate": (
+        "exo_gym.experiments.calibration",
+        "main",
+        "ExoArm-v2's drives fitted to the paper's hardware (two values), then held-out episodes beside v1",
+    ),
+    "delay-margin": (
+        "exo_gym.experiments.delay_margin",
+        "main",
+        "the largest loop delay each controller at its gains survives on ExoArm-v2 without a limit cycle",
+    ),
     "readme": ("exo_gym.experiments.readme_tables", "main", "rewrite the README's tables from results/"),
     "results": (
         "agents.results",

@@ -21,6 +21,8 @@ SECTIONS = (
     "soak_myoarm",
     "fronts",
     "wearable",
+    "calibration_v2",
+    "delay_margin_v2",
     "headline_v1",
     "residual_tuning",
     "headline_v1_tuned",
@@ -116,8 +118,31 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
         "--tuned",
         f"{results}/wearable/points",
     ]
-    return {
+    points = [
+        f"{results}/wearable/points/{f}.json" for f in ("computed-torque", "pd-gravity", "vdc-nal-robust", "vdc-nal")
+    ]
+    steps = {
         "baseline_v1": [["evaluate", "--env", "ExoArm-v1", "--out", f"{results}/baseline_v1", "--no-progress"]],
+        "calibration_v2": [
+            [
+                "calibrate",
+                "--coulomb",
+                "1.8",
+                "2.0",
+                "2.2",
+                "--wrist",
+                "0.15",
+                "0.2",
+                "0.25",
+                "--tuning",
+                "10",
+                "--episodes",
+                "30",
+                "--out",
+                f"{results}/calibration_v2",
+            ]
+        ],
+        "delay_margin_v2": [["delay-margin", "--points", *points, "--out", f"{results}/delay_margin_v2/results.json"]],
         "soak_v1": [
             [
                 "soak",
@@ -377,6 +402,7 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
         ],
         "benchmark_myoarm": [["benchmark", "--only", "myoarm", "--json", "--out", f"{results}/benchmark_myoarm"]],
     }
+    return {k: steps[k] for k in SECTIONS}  # in the order they are regenerated
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -346,6 +346,9 @@ def _train(cfg: TrainConfig, run: RunDir) -> dict[str, Any]:
         if normalize:
             if pickles and "vecnormalize" in ckpt.files:
                 vn = _load_pickle(ckpt, "vecnormalize", "VecNormalize statistics")
+                if not isinstance(vn, VecNormalize):  # a trusted pickle of something else: say so, not AttributeError
+                    where = ckpt.files["vecnormalize"]
+                    raise ValueError(f"{where}: holds a {type(vn).__name__}, not the VecNormalize statistics")
                 vn.set_venv(env)
                 env = vn
             else:

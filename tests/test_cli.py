@@ -251,6 +251,8 @@ def _parse(line: list[str]):
         "wearable": "exo_gym.experiments.wearable",
         "sag": "exo_gym.experiments.sag",
         "myoarm-effort": "exo_gym.experiments.myoarm_effort",
+        "calibrate": "exo_gym.experiments.calibration",
+        "delay-margin": "exo_gym.experiments.delay_margin",
     }[name]
     import importlib
 
@@ -306,6 +308,20 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
             "max_saturation",
         ):
             assert getattr(args, key) == cfg.get(key), (study, key)
+    (calib,) = [_parse(x) for x in steps["calibration_v2"]]
+    cfg = json.loads((res / "calibration_v2" / "results.json").read_text())["config"]
+    assert (calib.coulomb, calib.wrist, calib.tuning, calib.episodes) == (
+        cfg["coulomb"],
+        cfg["wrist"],
+        cfg["tuning"],
+        cfg["episodes"],
+    )
+    (dm,) = [_parse(x) for x in steps["delay_margin_v2"]]
+    rows = json.loads((res / "delay_margin_v2" / "results.json").read_text())["rows"]
+    assert all(r["max_delay"] == dm.max_delay and len(r["seeds"]) == dm.episodes for r in rows.values())
+    assert {
+        f"{json.loads(Path(f).read_text())['wearable_point']['controller']} (wearable point)" for f in dm.points
+    } <= set(rows)
     (hf,) = [_parse(x) for x in steps["handle_force"]]
     cfg = json.loads((res / "handle_force" / "results.json").read_text())["config"]
     for key in ("controller", "episodes", "seed", "human", "duration", "backend"):

@@ -11,7 +11,7 @@ J = ((pos − 11.3)/1.0)² + ((ori − 1.06)/0.25)² over a grid, among the poin
 held-out episodes (seeds 0…) beside v1 (the ideal exo) at the same gains, and written to
 ``results/calibration_v2/results.json``.
 
-    python -m exo_gym.experiments.calibration [--coulomb 1.8 2.0 2.2] [--wrist 0.05 0.1] [--episodes 30]
+    exo-gym calibrate [--coulomb 1.8 2.0 2.2] [--wrist 0.15 0.2 0.25] [--tuning 10] [--episodes 30]
 """
 
 from __future__ import annotations
@@ -31,8 +31,9 @@ PAPER = {"pos_rmse_mm": (11.3, 1.0), "ori_rmse_deg": (1.06, 0.25)}
 FITTED = ("coulomb_nm", "wrist_factor")
 TUNING_SEED = 1000
 MAX_SATURATION = 0.01
-"""A point whose torques sit at a limit in more than 1 % of the substeps is a limit cycle held by the clip (the
-wrist with little friction under the loop's delay at the paper's gains), not a tracking result: not eligible."""
+"""A point with an episode whose torques sit at a limit in more than 1 % of its substeps is a limit cycle held by
+the clip (the wrist with little friction under the loop's delay at the paper's gains), not a tracking result: not
+eligible. Per episode, since a limit cycle starts in some episodes only (a mean over five hid one)."""
 HELD_OUT_SEED = 0
 
 
@@ -51,7 +52,8 @@ def evaluate(seeds: list[int], hardware: str, hardware_options: dict[str, Any] |
     env.close()
     out = summarize(logs, ctl)
     per = [lg.metrics() for lg in logs]
-    out["per_episode"] = {k: [float(m[k]) for m in per] for k in ("pos_rmse_mm", "ori_rmse_deg")}
+    out["per_episode"] = {k: [float(m[k]) for m in per] for k in ("pos_rmse_mm", "ori_rmse_deg", "saturation")}
+    out["max_episode_saturation"] = max(out["per_episode"]["saturation"])
     return out
 
 
@@ -80,6 +82,7 @@ def calibrate(coulomb: list[float], wrist: list[float], tuning: int, episodes: i
             "controller": "vdc-nal at the paper's gains, zero residual",
             "env": "ExoArmResidual-v2 (ExoArmResidual-v1 with hardware='exoarm-v2')",
             "tuning_seeds": list(range(TUNING_SEED, TUNING_SEED + tuning)),
+            "config": {"coulomb": list(coulomb), "wrist": list(wrist), "tuning": tuning, "episodes": episodes},
             "held_out_seeds": list(range(HELD_OUT_SEED, HELD_OUT_SEED + episodes)),
         }
     )
@@ -96,6 +99,7 @@ def calibrate(coulomb: list[float], wrist: list[float], tuning: int, episodes: i
             "pos_rmse_mm": s["pos_rmse_mm_mean"],
             "ori_rmse_deg": s["ori_rmse_deg_mean"],
             "saturation": s["saturation"],
+            "max_episode_saturation": s["max_episode_saturation"],
             "unstable": s["unstable"],
             "J": distance(s),
         }
@@ -106,7 +110,7 @@ def calibrate(coulomb: list[float], wrist: list[float], tuning: int, episodes: i
             f"J {row['J']:.2f} ({time.time() - t0:.0f} s)",
             flush=True,
         )
-    feasible = [g for g in grid if g["unstable"] == 0 and g["saturation"] <= MAX_SATURATION]
+    feasible = [g for g in grid if g["unstable"] == 0 and g.get("max_episode_saturation", 1.0) <= MAX_SATURATION]
     if not feasible:
         raise ValueError(f"no grid point tracks without a limit cycle (saturation ≤ {MAX_SATURATION:.0%}): widen it")
     best = min(feasible, key=lambda g: g["J"])
@@ -116,7 +120,8 @@ def calibrate(coulomb: list[float], wrist: list[float], tuning: int, episodes: i
         ("v1", "ideal", None),
     ):
         key = f"held_out_{name}"
-        if result.get(key, {}).get("options") == options and len(result[key].get("seeds", [])) == episodes:
+        have = result.get(key)
+        if have is not None and have.get("options") == options and len(have.get("seeds", [])) == episodes:
             continue
         t0 = time.time()
         s = evaluate(result["held_out_seeds"], hardware, options)
@@ -128,6 +133,7 @@ def calibrate(coulomb: list[float], wrist: list[float], tuning: int, episodes: i
             "pos_rmse_mm_ci95": bootstrap_ci(s["per_episode"]["pos_rmse_mm"]),
             "ori_rmse_deg_ci95": bootstrap_ci(s["per_episode"]["ori_rmse_deg"]),
             "saturation": s["saturation"],
+            "max_episode_saturation": s["max_episode_saturation"],
             "unstable": s["unstable"],
             "per_episode": s["per_episode"],
         }
@@ -138,16 +144,29 @@ def calibrate(coulomb: list[float], wrist: list[float], tuning: int, episodes: i
             f"{r['ori_rmse_deg']['mean']:.2f} ± {r['ori_rmse_deg']['std']:.2f}° ({time.time() - t0:.0f} s)",
             flush=True,
         )
+    path.write_text(json.dumps(result, indent=2))
     return result
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter)
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="exo-gym calibrate", description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter
+    )
     p.add_argument("--coulomb", type=float, nargs="+", default=[1.8, 2.0, 2.2], help="F_c grid (N·m, joints 1–4)")
-    p.add_argument("--wrist", type=float, nargs="+", default=[0.05, 0.1, 0.2], help="the wrist's share grid")
-    p.add_argument("--tuning", type=int, default=5, help="tuning episodes of the grid (default: 5)")
+    p.add_argument("--wrist", type=float, nargs="+", default=[0.15, 0.2, 0.25], help="the wrist's share grid")
+    p.add_argument("--tuning", type=int, default=10, help="tuning episodes of the grid (default: 10)")
     p.add_argument("--episodes", type=int, default=30, help="held-out episodes (default: 30)")
-    p.add_argument("--out", type=Path, default=Path("results/calibration_v2"), help="folder of results.json")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/calibration_v2"),
+        help="folder of results.json (default: results/calibration_v2)",
+    )
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
     for name in ("coulomb", "wrist"):
         values = getattr(args, name)

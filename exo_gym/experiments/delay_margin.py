@@ -7,7 +7,8 @@ A gain that only an ideal machine could run has a margin below the nominal delay
 searched upward from zero delay and stops at the first delay that fails (a margin is the largest delay of an
 unbroken run of passing delays, so a later lucky pass does not count).
 
-    python -m exo_gym.experiments.delay_margin --controller vdc-nal [--controller-kwargs JSON] [--max-delay 8]
+    exo-gym delay-margin --controller vdc-nal [--controller-kwargs JSON] [--max-delay 8]
+    exo-gym delay-margin --points results/wearable/points/*.json --out results/delay_margin_v2/results.json
 """
 
 from __future__ import annotations
@@ -114,25 +115,40 @@ def margins_of_points(points: list[str], out: str, max_delay: int = 8, episodes:
     return result
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="exo-gym delay-margin", description=__doc__.split("\n\n")[0])
     p.add_argument("--controller", default="vdc-nal", help="a controller of exo_gym.control.CONTROLLER_NAMES")
     p.add_argument("--controller-kwargs", type=json.loads, default=None, help="its gains as JSON")
     p.add_argument("--max-delay", type=int, default=8, help="the largest delay tried (periods; default 8)")
     p.add_argument("--episodes", type=int, default=2, help="episodes per delay (default 2)")
     p.add_argument("--duration", type=float, default=5.0, help="episode duration (s; default 5)")
-    p.add_argument("--points", nargs="*", default=None, help="wearable points: every family's margin into --out")
-    p.add_argument("--out", default="results/delay_margin_v2/results.json", help="with --points: the results file")
+    p.add_argument(
+        "--points",
+        nargs="*",
+        default=None,
+        help="wearable points' files (points/*.json of exo-gym wearable): every family's margin into --out "
+        "(None: one controller, printed)",
+    )
+    p.add_argument(
+        "--out",
+        default="results/delay_margin_v2/results.json",
+        help="with --points: the results file (default: results/delay_margin_v2/results.json)",
+    )
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
     args = p.parse_args(argv)
-    if args.points is not None:
-        margins_of_points(args.points, args.out, args.max_delay, args.episodes)
-        return 0
     from exo_gym.control import CONTROLLER_NAMES
 
     if args.controller not in CONTROLLER_NAMES:
         p.error(f"--controller must be one of {CONTROLLER_NAMES}, got {args.controller!r}")
     if not 0 <= args.max_delay <= 100 or args.episodes < 1 or not 0 < args.duration <= 1000:
         p.error("--max-delay in 0…100, --episodes >= 1, --duration in (0, 1000]")
+    if args.points is not None:
+        margins_of_points(args.points, args.out, args.max_delay, args.episodes)
+        return 0
     print(
         json.dumps(
             delay_margin(args.controller, args.controller_kwargs, args.max_delay, args.episodes, args.duration),

@@ -28,7 +28,7 @@ from exo_gym.experiments.commandline import HelpFormatter, add_out, resolve_out
 from exo_gym.experiments.metrics import EpisodeLog, summarize
 from exo_gym.experiments.plots import plot_results
 from exo_gym.experiments.reporting import json_default, print_table, write_json
-from exo_gym.experiments.rollout import ENV_IDS, make_env, run_episode
+from exo_gym.experiments.rollout import ENV_IDS, make_env, run_episode, wearer_of
 
 WARMUP_STEPS = 2
 """Agent steps run (and discarded) before the timed episodes of each row, so that ``step_time_ms`` does not
@@ -113,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=ENV_IDS,
         default="ExoArm-v1",
         help="ExoArm-v1: the strapped wearer (cuff and handle forces, the person's torque); ExoArm-v0: the payload "
-        "wearer of the paper's setting",
+        "wearer of the paper's setting; ExoArm-v2: v1 on the exo as it is built (drives, encoders; the Python path)",
     )
     p.add_argument(
         "--human", choices=("intent", "passive", "none"), default="intent", help="wearer model (v0; v1: intent)"
@@ -149,6 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_out(p, "baseline", "results.json, PNGs")
     p.add_argument("--json", action="store_true", help="also print results.json to stdout")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument(
+        "--delay-margin",
+        action="store_true",
+        help="add each controller's delay margin on ExoArm-v2 (exo_gym.experiments.delay_margin; about a minute "
+        "per controller)",
+    )
     p.add_argument(
         "--plot-controllers",
         nargs="+",
@@ -240,9 +246,9 @@ def main(argv: Sequence[str] | None = None, agents: Mapping[str, Agent] | None =
 
 def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]:
     """The evaluation for parsed ``build_parser()`` arguments; writes into ``resolve_out(args.out, "baseline")``."""
-    if getattr(args, "env", "ExoArm-v1") == "ExoArm-v1" and args.human != "intent":
+    if wearer_of(getattr(args, "env", "ExoArm-v1")) == "strapped" and args.human != "intent":
         raise SystemExit(
-            f"--human {args.human}: ExoArm-v1's wearer is strapped in (use --intent relaxed for a passive one)"
+            f"--human {args.human}: {args.env}'s wearer is strapped in (use --intent relaxed for a passive one)"
         )
     human_options = {"intent": args.intent} if getattr(args, "intent", None) else None
     args.out = str(resolve_out(args.out, "baseline"))
@@ -272,6 +278,13 @@ def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]
             episode_duration=args.duration,
             logs_out=logs[label],
         )
+    if getattr(args, "delay_margin", False):
+        from exo_gym.experiments.delay_margin import delay_margin
+
+        for name in args.controllers:
+            m = delay_margin(name)
+            results[name]["delay_margin_ms"] = m["delay_margin_ms"]
+            results[name]["delay_margin"] = m
     wall = time.perf_counter() - t0
     config = {
         "env": getattr(args, "env", "ExoArm-v1"),
@@ -296,7 +309,7 @@ def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]
     if not args.no_plots:
         for path in plot_results(logs, args.out, controllers=getattr(args, "plot_controllers", None)):
             print(f"wrote {path}")
-        if args.env == "ExoArm-v1":  # a picture of the couplings (needs an OpenGL backend; EGL when headless)
+        if wearer_of(args.env) == "strapped":  # a picture of the couplings (needs an OpenGL backend; EGL when headless)
             from exo_gym.experiments.video import couplings_picture
 
             try:

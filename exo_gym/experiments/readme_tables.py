@@ -766,6 +766,72 @@ def myoarm_section(data: dict[str, Any], source: str, results_dir: Path) -> list
     return lines
 
 
+def calibration_v2_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """ExoArm-v2 against the paper's hardware at the paper's gains (exo_gym/experiments/calibration.py)."""
+    paper, best = data["paper"], data["best"]
+    fitted = ", ".join(f"`{k}` {best[k]:g}" for k in data["fitted"])
+    lines = [
+        f"{data['controller']}; {len(data['held_out_seeds'])} held-out episodes of 10 s (seeds "
+        f"{data['held_out_seeds'][0]}…), the follow intent; mean ± std over episodes [95 % bootstrap interval of the "
+        f"mean]. Fitted on {len(data['tuning_seeds'])} tuning episodes (seeds {data['tuning_seeds'][0]}…): "
+        f"{fitted}; every other value from its source (docs/design.md §11). From `{source}`.",
+        "",
+        "| | position RMSE (mm) | orientation RMSE (deg) | substeps at a torque limit | unstable |",
+        "|---|---|---|---|---|",
+        f"| the paper's ExoArm-v2 (hardware) | {paper['pos_rmse_mm']['mean']} ± {paper['pos_rmse_mm']['std']} | "
+        f"{paper['ori_rmse_deg']['mean']} ± {paper['ori_rmse_deg']['std']} | – | – |",
+    ]
+    for label, key in (
+        ("`ExoArm-v2` (drives and encoders)", "held_out_v2"),
+        ("`ExoArm-v1` (the ideal exo)", "held_out_v1"),
+    ):
+        r = data.get(key)
+        if r is None:
+            continue
+        p, o = r["pos_rmse_mm"], r["ori_rmse_deg"]
+        pc, oc = r["pos_rmse_mm_ci95"], r["ori_rmse_deg_ci95"]
+        lines.append(
+            f"| {label} | {p['mean']:.2f} ± {p['std']:.2f} [{pc[0]:.2f}, {pc[1]:.2f}] | {o['mean']:.2f} ± "
+            f"{o['std']:.2f} [{oc[0]:.2f}, {oc[1]:.2f}] | {r['saturation']:.1%} (worst episode "
+            f"{r.get('max_episode_saturation', r['saturation']):.1%}) | {r['unstable']}/{len(r['seeds'])} |"
+        )
+    grid = sorted(data["grid"], key=lambda g: (g["coulomb_nm"], g["wrist_factor"]))
+    cells = "; ".join(
+        f"{g['coulomb_nm']:g}/{g['wrist_factor']:g}: {g['pos_rmse_mm']:.1f} mm {g['ori_rmse_deg']:.2f}°"
+        + ("" if g.get("max_episode_saturation", 1.0) <= 0.01 else " (limit cycle)")
+        for g in grid
+    )
+    lines += ["", f"The grid (F_c N·m / wrist share: tuning-episode means): {cells}."]
+    return lines
+
+
+def delay_margin_v2_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """Every controller's delay margin on the v2 exo (exo_gym/experiments/delay_margin.py)."""
+    rows = data["rows"]
+    first = next(iter(rows.values()))
+    lines = [
+        f"The largest measurement-to-torque delay (1 ms control periods, tried 0…{first['max_delay']}) with no "
+        f"unstable episode and at most {data['max_saturation']:.0%} of the substeps at a torque limit; "
+        f"{data['hardware']}; {len(first['seeds'])} episodes of {first['duration_s']:g} s (seeds "
+        f"{first['seeds'][0]}…) per delay, zero residual. The nominal delay is 1 period: a margin of 0 means the "
+        f"gains limit-cycle on the drives as built (an ideal-machine result). From `{source}`.",
+        "",
+        "| controller | delay margin (ms) | position RMSE at the margin (mm) | saturation one period beyond |",
+        "|---|---|---|---|",
+    ]
+    for label, m in rows.items():
+        tried = {r["delay_steps"]: r for r in m["rows"]}
+        at = tried.get(m["delay_margin_steps"])
+        beyond = tried.get(m["delay_margin_steps"] + 1)
+        cap = f"≥ {m['max_delay']}" if beyond is None and m["delay_margin_steps"] == m["max_delay"] else ""
+        lines.append(
+            f"| {label} | {cap or m['delay_margin_steps']}{' (below the nominal 1)' if m['below_nominal'] else ''} | "
+            f"{'–' if at is None else format(at['pos_rmse_mm'], '.2f')} | "
+            f"{'–' if beyond is None else format(beyond['saturation'], '.1%')} |"
+        )
+    return lines
+
+
 SECTIONS = {
     "baseline_v1": ("baseline_v1/results.json", baseline_section),
     "soak_v1": ("soak_v1/robust.json", lambda d, s, r: soak_section(d, s, r, folder="soak_v1", wearer="strapped")),
@@ -786,6 +852,8 @@ SECTIONS = {
     "headline_v1_tuned": ("headline_v1_tuned/results.json", headline_section),
     "generalisation_v1": ("generalisation_v1/results.json", generalisation_v1_section),
     "handle_force": ("handle_force/results.json", handle_force_section),
+    "calibration_v2": ("calibration_v2/results.json", calibration_v2_section),
+    "delay_margin_v2": ("delay_margin_v2/results.json", delay_margin_v2_section),
 }
 
 

@@ -81,6 +81,7 @@ WEARER_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("person at their cap", "human_at_cap", ""),
     ("exo's mean power (W)", "mech_power_w", ".2f"),
     ("handle RMS jerk (m/s³)", "rms_jerk", ".1f"),
+    ("delay margin on v2 (ms)", "delay_margin_ms", ".0f"),
 )
 """(header, summary key, format; "" = a percentage) of the wearer's columns a table shows when every row has them
 (results saved before these metrics existed do not)."""

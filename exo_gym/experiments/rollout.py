@@ -126,13 +126,21 @@ def run_episode(
     )
 
 
-ENV_IDS = ("ExoArm-v1", "ExoArm-v0")
+ENV_IDS = ("ExoArm-v1", "ExoArm-v0", "ExoArm-v2")
 """The envs the experiments run a classical controller on (as ``ExoArmResidual-v*`` with a zero residual)."""
 
 
+def env_kwargs_of(env_id: str) -> dict[str, Any]:
+    """The ExoArmResidualEnv arguments of an env id: v0 the payload wearer, v1 the strapped one on the ideal exo, v2
+    the strapped one on the exo as it is built (``hardware="exoarm-v2"``)."""
+    if env_id in ("ExoArm-v2", "ExoArmResidual-v2"):
+        return {"wearer": "strapped", "hardware": "exoarm-v2"}
+    return {"wearer": wearer_of(env_id)}
+
+
 def wearer_of(env_id: str) -> str:
-    """The ``wearer`` of an env id: v1 (``ExoArm-v1``, ``ExoArmResidual-v1``) strapped, v0 the payload."""
-    if env_id in ("ExoArm-v1", "ExoArmResidual-v1"):
+    """The ``wearer`` of an env id: v1 and v2 (``ExoArm-v1``, ``ExoArmResidual-v2``, …) strapped, v0 the payload."""
+    if env_id in ("ExoArm-v1", "ExoArmResidual-v1", "ExoArm-v2", "ExoArmResidual-v2"):
         return "strapped"
     if env_id in ("ExoArm-v0", "ExoArmResidual-v0"):
         return "payload"
@@ -158,6 +166,9 @@ def make_env(
     from exo_gym.envs.exo_arm_residual_v0 import ExoArmResidualEnv
 
     env_kwargs.setdefault("allow_inconsistent_estimates", name == "vdc-projection")
+    for key, value in env_kwargs_of(env_id).items():
+        if key != "wearer":
+            env_kwargs.setdefault(key, value)
     env = ExoArmResidualEnv(
         wearer=wearer_of(env_id),
         controller=name,

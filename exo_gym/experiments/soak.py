@@ -51,13 +51,13 @@ def soak_cell(
     torque-driven ``"strapped"`` arm or the muscled ``"myoarm"``)."""
     from controllers.mujoco_reader import link_parameters
     from exo_gym.envs.exo_arm_residual_v0 import ExoArmResidualEnv
-    from exo_gym.experiments.rollout import wearer_of
+    from exo_gym.experiments.rollout import env_kwargs_of
 
     human_options: dict[str, Any] = {"intent": intent}
     if wearer != "strapped":
         human_options["wearer"] = wearer
     env = ExoArmResidualEnv(
-        wearer=wearer_of(env_id), controller=LAWS[law], human_options=human_options, episode_duration=duration
+        **env_kwargs_of(env_id), controller=LAWS[law], human_options=human_options, episode_duration=duration
     )
     rng = np.random.default_rng(seed)
     n_act = env.action_space.shape[0]
