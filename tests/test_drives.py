@@ -76,7 +76,9 @@ def test_the_friction_at_constant_speed_is_the_one_set(v: float) -> None:
     joint has 0.2 of both."""
     m, d = _model()
     m.opt.gravity[:] = 0.0
-    drives = _drives(m, d, coulomb_nm=2.787, static_ratio=1.3, stribeck_velocity=0.05, viscous_nms=1.0)
+    drives = _drives(
+        m, d, coulomb_nm=2.787, static_ratio=1.3, stribeck_velocity=0.05, viscous_nms=1.0, wrist_factor=0.2
+    )
     for j, scale in ((3, 1.0), (5, 0.2)):
         d.qvel[:] = 0.0
         d.qvel[j] = v
@@ -95,7 +97,14 @@ def test_a_joint_at_rest_sticks_below_the_static_friction_and_slips_above() -> N
     """An env episode (v0, no person, gravity off): a constant command below F_s leaves the elbow at rest; above
     F_s it moves."""
     for command, moves in ((0.9 * 1.3 * 2.787, False), (1.2 * 1.3 * 2.787, True)):
-        env = gym.make("ExoArm-v0", human="none", hardware="exoarm-v2", frame_skip=1, reset_noise_scale=0.0)
+        env = gym.make(
+            "ExoArm-v0",
+            human="none",
+            hardware="exoarm-v2",
+            hardware_options={"coulomb_nm": 2.787, "static_ratio": 1.3},
+            frame_skip=1,
+            reset_noise_scale=0.0,
+        )
         env = env.unwrapped
         env.model.opt.gravity[:] = 0.0
         env.reset(seed=0)
@@ -212,7 +221,7 @@ def test_hardware_options_are_checked_and_ideal_is_v1() -> None:
         hardware_config("exoarm-v2", {"bandwidth_hz": -1.0})
     with pytest.raises(ValueError, match=r"coulomb_nm must be \(lo, hi\)"):
         hardware_config("exoarm-v2", {"coulomb_nm": (3.0, 1.0)})
-    cfg = hardware_config("exoarm-v2", {"delay_steps": (0, 3), "coulomb_nm": (1.0, 3.0)})
+    cfg = hardware_config("exoarm-v2", {"delay_steps": (0, 3), "coulomb_nm": (1.0, 3.0), "wrist_factor": 0.2})
     draws = [cfg.draw(np.random.default_rng(s), 7) for s in range(40)]
     assert {p.delay_steps for p in draws} == {0, 1, 2, 3}
     assert all(1.0 <= p.coulomb[0] <= 3.0 and p.coulomb[5] == pytest.approx(0.2 * p.coulomb[0]) for p in draws)

@@ -19,6 +19,12 @@ Sources (docs/design.md §11 holds the table and the reasons):
   bits), the velocity by a backward difference and a first-order low-pass of 100 Hz that the controller owns
   (the issue's measurement: without it the 17-bit difference makes the tuned gains chatter).
 
+Fitted (``exo-gym calibrate``, ``results/calibration_v2/results.json``): ``coulomb_nm`` 2.0 N·m (the source's
+2.787 gives more tracking error at the paper's gains than the paper's hardware shows) and ``wrist_factor`` 0.2 (the
+grid's least wrist friction at which no tuning episode limit-cycles under the loop's delay at the paper's gains;
+less friction would lower the orientation error toward the paper's), the point of a grid on tuning episodes
+nearest the paper's 11.3 mm and 1.06° among those without a limit cycle.
+
 ``hardware="ideal"`` gives no drives and exact state (the v1 exo exactly); ``"exoarm-v2"`` the values above.
 """
 
@@ -44,11 +50,11 @@ class HardwareConfig:
 
     delay_steps: Any = 1  # control periods from measurement to torque
     bandwidth_hz: Any = 60.0  # torque loop, first order
-    coulomb_nm: Any = 2.787  # F_c of joints 1–4 (× wrist_factor beyond)
+    coulomb_nm: Any = 2.0  # F_c of joints 1–4 (× wrist_factor beyond); fitted (source: 2.787), see below
     static_ratio: Any = 1.3  # F_s / F_c
     stribeck_velocity: Any = 0.05  # rad/s
     viscous_nms: Any = 1.0  # N·m·s/rad of joints 1–4 (× wrist_factor beyond)
-    wrist_factor: Any = 0.2
+    wrist_factor: Any = 0.2  # fitted: the grid's least wrist friction without a limit cycle (0.2 also assumed)
     backlash_deg: Any = 0.0  # half-width of the dead band; > 0 adds the two-mass transmission
     transmission_hz: Any = 80.0  # natural frequency of motor and link through the transmission (backlash > 0)
     rotor_fraction: Any = 1.0  # of the model's armature that is the motor side's inertia (backlash > 0)

@@ -795,6 +795,20 @@ def calibration_v2_section(data: dict[str, Any], source: str, results_dir: Path)
             f"{o['std']:.2f} [{oc[0]:.2f}, {oc[1]:.2f}] | {r['saturation']:.1%} (worst episode "
             f"{r.get('max_episode_saturation', r['saturation']):.1%}) | {r['unstable']}/{len(r['seeds'])} |"
         )
+    v2 = data.get("held_out_v2")
+    if v2 is not None:
+        cycles = sum(x > 0.01 for x in v2["per_episode"].get("saturation", []))
+        lines += [
+            "",
+            f"Held-out episodes of `ExoArm-v2` with a limit cycle (over 1 % of their substeps at a torque limit): "
+            f"{cycles} of {len(v2['seeds'])}"
+            + (
+                " — the paper's gains under one sample of delay limit-cycle at the wrist in some episodes even at "
+                "the friction the grid chose; the paper's hardware did not, so the model is not yet calibrated there."
+                if cycles
+                else "."
+            ),
+        ]
     grid = sorted(data["grid"], key=lambda g: (g["coulomb_nm"], g["wrist_factor"]))
     cells = "; ".join(
         f"{g['coulomb_nm']:g}/{g['wrist_factor']:g}: {g['pos_rmse_mm']:.1f} mm {g['ori_rmse_deg']:.2f}°"
