@@ -262,6 +262,14 @@ def verified_bytes(run: Path, relative: str, trust: bool = False) -> bytes:
     return data
 
 
+def _in_use(run: Path, holder: str) -> RunDirError:
+    """The error of a run another process holds (``holder``: the lock file's line, pid, host and since when)."""
+    return RunDirError(
+        f"{run} is in use by another training process ({holder or 'another process'}); wait for it to end or stop "
+        "it, or train into another --out"
+    )
+
+
 class RunLock:
     """An exclusive ``flock`` on ``run/.exo-gym-run.lock``, held until ``release`` or the process ends."""
 
@@ -274,12 +282,9 @@ class RunLock:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            holder = os.read(fd, 400).decode(errors="replace").strip() or "another process"
+            holder = os.read(fd, 400).decode(errors="replace").strip()
             os.close(fd)
-            raise RunDirError(
-                f"{self.path.parent} is in use by another training process ({holder}); wait for it "
-                "to end or stop it, or train into another --out"
-            ) from None
+            raise _in_use(self.path.parent, holder) from None
         os.ftruncate(fd, 0)
         since = time.strftime("%Y-%m-%d %H:%M:%S")
         os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}, since {since}".encode())
@@ -369,11 +374,7 @@ def _refuse_if_claimed(path: Path) -> None:
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
-        holder = os.read(fd, 400).decode(errors="replace").strip() or "another process"
-        raise RunDirError(
-            f"{path} is in use by another training process ({holder}); wait for it to end or stop it, or train "
-            "into another --out"
-        ) from None
+        raise _in_use(path, os.read(fd, 400).decode(errors="replace").strip()) from None
     finally:
         os.close(fd)  # closing releases a lock this process took (a stale file: nobody holds it)
 
