@@ -39,19 +39,20 @@ HELD_OUT_SEED = 0
 
 def evaluate(seeds: list[int], hardware: str, hardware_options: dict[str, Any] | None = None) -> dict[str, Any]:
     """VDC-NAL at the paper's gains on ExoArmResidual-v1's wearer (zero residual, the follow intent, 10 s) with
-    ``hardware``: the episodes' summary (``exo_gym.experiments.metrics.summarize``) and its per-episode RMSEs."""
-    from exo_gym.experiments.metrics import summarize
-    from exo_gym.experiments.rollout import make_env, run_episode
+    ``hardware`` on the consecutive ``seeds``: the baseline evaluation's summary
+    (``exo_gym.experiments.evaluation.evaluate_controllers``) and its per-episode RMSEs and saturation."""
+    from exo_gym.experiments.evaluation import evaluate_controllers
 
+    if list(seeds) != list(range(seeds[0], seeds[0] + len(seeds))):
+        raise ValueError(f"seeds must be consecutive, got {seeds}")
     kw: dict[str, Any] = {"hardware": hardware}
     if hardware_options:
         kw["hardware_options"] = hardware_options
-    env, ctl = make_env("vdc-nal", env_id="ExoArm-v1", **kw)
-    zero = np.zeros(env.action_space.shape, np.float32)
-    logs = [run_episode(env, lambda _o: zero, s) for s in seeds]
-    env.close()
-    out = summarize(logs, ctl)
-    per = [lg.metrics() for lg in logs]
+    logs: dict[str, list] = {}
+    out = evaluate_controllers(
+        ["vdc-nal"], episodes=len(seeds), seed=seeds[0], env_kwargs=kw, progress=False, logs_out=logs
+    )["vdc-nal"]
+    per = [lg.metrics() for lg in logs["vdc-nal"]]
     out["per_episode"] = {k: [float(m[k]) for m in per] for k in ("pos_rmse_mm", "ori_rmse_deg", "saturation")}
     out["max_episode_saturation"] = max(out["per_episode"]["saturation"])
     return out

@@ -18,8 +18,6 @@ import json
 import sys
 from typing import Any
 
-import numpy as np
-
 MAX_SATURATION = 0.01
 SEED = 60_000  # the margin's own episodes: neither the tuning (50 000…) nor the held-out (0…) ones
 
@@ -34,22 +32,20 @@ def delay_run(
 ) -> dict[str, Any]:
     """The episodes of ``controller`` on ExoArmResidual-v2 (zero residual) with the loop delayed ``delay``
     periods: saturation, unstable episodes, position RMSE."""
-    from exo_gym.experiments.metrics import summarize
-    from exo_gym.experiments.rollout import make_env, run_episode
+    from exo_gym.experiments.evaluation import evaluate_controllers
 
+    if list(seeds) != list(range(seeds[0], seeds[0] + len(seeds))):
+        raise ValueError(f"seeds must be consecutive, got {seeds}")
     options = {**(hardware_options or {}), "delay_steps": int(delay)}
-    env, ctl = make_env(
-        controller,
-        env_id="ExoArm-v1",
-        controller_kwargs=controller_kwargs,
+    s = evaluate_controllers(
+        [controller],
+        episodes=len(seeds),
+        seed=seeds[0],
         episode_duration=duration,
-        hardware="exoarm-v2",
-        hardware_options=options,
-    )
-    zero = np.zeros(env.action_space.shape, np.float32)
-    logs = [run_episode(env, lambda _o: zero, s) for s in seeds]
-    env.close()
-    s = summarize(logs, ctl)
+        controller_kwargs=controller_kwargs,
+        env_kwargs={"hardware": "exoarm-v2", "hardware_options": options},
+        progress=False,
+    )[controller]
     ok = s["unstable"] == 0 and s["saturation"] <= MAX_SATURATION
     return {
         "delay_steps": int(delay),
