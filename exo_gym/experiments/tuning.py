@@ -320,10 +320,13 @@ def _one_line(exc: BaseException) -> str:
 def _is_creation_race(exc: BaseException) -> bool:
     from sqlalchemy.exc import IntegrityError
 
-    if isinstance(exc, IntegrityError):
-        return True
-    text = str(exc).lower()
-    return any(w in text for w in ("locked", "already exists", "duplicate"))
+    for e in (exc, exc.__cause__, exc.__context__):  # Optuna may wrap the database's error without a cause
+        if isinstance(e, IntegrityError):
+            return True
+        text = str(e).lower() if e is not None else ""
+        if any(w in text for w in ("locked", "already exists", "duplicate", "unique constraint")):
+            return True
+    return False
 
 
 def open_study(name: str, storage: str, seed: int, direction: str = "minimize", pruner: Any = None) -> Any:
@@ -356,7 +359,7 @@ def open_study_created(
         except (SQLAlchemyError, optuna.exceptions.StorageInternalError) as exc:
             # workers starting together on a new database race to create Optuna's tables (or the study row):
             # the loser's transaction fails, and on the next attempt it finds them. Anything else is final.
-            if not _is_creation_race(exc.__cause__ or exc) or attempt == _CREATE_ATTEMPTS - 1:
+            if not _is_creation_race(exc) or attempt == _CREATE_ATTEMPTS - 1:
                 raise storage_failure(storage, exc) from None
             time.sleep(0.5 * (attempt + 1))
         except ImportError as exc:  # a driver check_storage_url found, that fails when Optuna imports it
