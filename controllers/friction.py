@@ -8,7 +8,8 @@ motion it should lead):
     τ_f(q̇_r) = F_c tanh(q̇_r / ε) + F_v q̇_r
 
 (Bona & Indri, "Friction compensation in robotics: an overview", IEEE CDC 2005, the model-based feed-forward
-family; the tanh with ε a few encoder counts per sample keeps the torque continuous through a reversal). The
+family; the tanh keeps the torque continuous through a reversal, with ε = 0.1 rad/s by default: two counts of a
+17-bit encoder per 1 ms sample, the smallest speed the drive's own velocity estimate resolves). The
 identified values are the drives' nominal friction (``exo_gym.drives``), which a control engineer measures on the
 bench; the episode's drawn friction may differ from them (randomisation), as the real one does.
 """
@@ -28,7 +29,7 @@ class FrictionModel:
 
     coulomb: np.ndarray
     viscous: np.ndarray
-    epsilon: float = 0.01
+    epsilon: float = 0.1
 
     def __post_init__(self) -> None:
         c, v = np.asarray(self.coulomb, dtype=float), np.asarray(self.viscous, dtype=float)
@@ -60,27 +61,37 @@ class FrictionCompensated:
     """A task-space controller with the friction feed-forward added: ``compute`` returns the controller's torque
     plus τ_f(q̇_r) of its required velocity this step; the feed-forward counts in the controller's clip (it is
     passed on as part of ``torque_offset``, from the previous step's q̇_r). Everything else (estimates, reset,
-    the gains count) is the controller's."""
+    the gains count) is the controller's.
+
+    ``table`` (n, 4) holds [F_c, F_v, ε, the last feed-forward] per joint, updated in place: the env's compiled
+    loop (``exo_gym.compiled``) reads and steps the same array, so both paths share the state."""
 
     def __init__(self, controller: Any, friction: FrictionModel) -> None:
         n = controller.chain.n
         if friction.coulomb.shape != (n,):
             raise ValueError(f"the friction model has {friction.coulomb.shape[0]} joints, the controller {n}")
         self.controller, self.friction = controller, friction
-        self._ff = np.zeros(n)
+        self.table = np.zeros((n, 4))
+        self.table[:, 0], self.table[:, 1], self.table[:, 2] = friction.coulomb, friction.viscous, friction.epsilon
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.__dict__["controller"], name)
 
+    @property
+    def feed_forward(self) -> np.ndarray:
+        """The feed-forward of the last step (n,) N·m (a view of ``table``)."""
+        return self.table[:, 3]
+
     def reset(self) -> None:
         self.controller.reset()
-        self._ff = np.zeros(self.controller.chain.n)
+        self.table[:, 3] = 0.0
 
     def compute(
         self, q: np.ndarray, qd: np.ndarray, target: Any, torque_offset: np.ndarray | None = None
     ) -> np.ndarray:
-        offset = self._ff if torque_offset is None else np.asarray(torque_offset, dtype=float) + self._ff
+        ff = self.table[:, 3]
+        offset = ff.copy() if torque_offset is None else np.asarray(torque_offset, dtype=float) + ff
         tau = self.controller.compute(q, qd, target, torque_offset=offset)
         qd_r = required_velocity(self.controller)
-        self._ff = self.friction.torque(qd_r) if qd_r is not None else np.zeros_like(tau)
-        return tau + self._ff
+        ff[:] = self.friction.torque(qd_r) if qd_r is not None else 0.0
+        return tau + ff

@@ -57,20 +57,31 @@ BASELINES: dict[str, type] = {"computed-torque": ComputedTorqueController, "pd-g
 BASELINE_GAINS: dict[str, tuple[str, ...]] = {"computed-torque": ("omega", "zeta"), "pd-gravity": ("kp", "zeta")}
 """The keyword gains ``make_controller`` passes on to each non-VDC controller's class."""
 
-CONTROLLER_NAMES = (*VDC_LAWS, *BASELINES)
+FRICTION_COMPENSATED: dict[str, str] = {"vdc-nal-fc": "vdc-nal"}
+"""Friction-compensated controller name → the VDC controller under it: that controller plus the feed-forward of the
+exo's identified friction model at its required velocity (``controllers.friction.FrictionCompensated``; the
+classical answer to the drives' friction). Its gains are the VDC controller's."""
+
+CONTROLLER_NAMES = (*VDC_LAWS, *FRICTION_COMPENSATED, *BASELINES)
 """Every controller ``make_controller`` builds, in the baseline table's order."""
+
+
+def uncompensated(name: str) -> str:
+    """The controller under a friction-compensated one (``FRICTION_COMPENSATED``); any other name itself."""
+    return FRICTION_COMPENSATED.get(name, name)
 
 
 def is_adaptive(name: str) -> bool:
     """Whether controller ``name``'s estimates adapt at its sample time (unsafe at a coarse control rate)."""
-    law = vdc_laws().get(name)
+    law = vdc_laws().get(uncompensated(name))
     return law is not None and LAWS[law] is not FixedLaw
 
 
 def check_controller_name(name: str) -> str:
     """``name`` if ``make_controller`` builds it, else a ValueError listing the controllers."""
-    if name not in vdc_laws() and name not in BASELINES:
-        raise ValueError(f"unknown controller {name!r}; choose one of {(*vdc_laws(), *BASELINES)}")
+    if name not in vdc_laws() and name not in BASELINES and name not in FRICTION_COMPENSATED:
+        known = (*vdc_laws(), *FRICTION_COMPENSATED, *BASELINES)
+        raise ValueError(f"unknown controller {name!r}; choose one of {known}")
     return name
 
 

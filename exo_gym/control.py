@@ -22,11 +22,13 @@ import numpy as np
 from controllers.adaptation import DEFAULT_BOX_RATIO, FixedLaw, ProjectionLaw
 from controllers.chain import Chain
 from controllers.clik import CLIK
+from controllers.friction import FrictionCompensated, FrictionModel
 from controllers.mujoco_reader import chain_from_mujoco, link_parameters, motor_inertias
 from controllers.registry import (  # the one controller registry; re-exported here for the env's users
     BASELINE_GAINS,
     BASELINES,
     CONTROLLER_NAMES,
+    FRICTION_COMPENSATED,
     LAWS,
     VDC_LAWS,
     check_backend,
@@ -34,6 +36,7 @@ from controllers.registry import (  # the one controller registry; re-exported h
     is_adaptive,
     make_law,
     make_vdc,
+    uncompensated,
     vdc_laws,
 )
 from controllers.trajectory import CartesianTarget
@@ -44,6 +47,7 @@ __all__ = [
     "BASELINES",
     "BASELINE_GAINS",
     "CONTROLLER_NAMES",
+    "FRICTION_COMPENSATED",
     "PAPER_GAINS",
     "VDC_LAWS",
     "ControllerAdapter",
@@ -61,7 +65,7 @@ __all__ = [
 
 def controller_gains(name: str) -> tuple[str, ...]:
     """The gains ``make_controller`` takes for controller ``name`` (the keys ``controller_kwargs`` may have)."""
-    check_controller_name(name)
+    name = uncompensated(check_controller_name(name))
     if name in BASELINES:
         return ("xi", *BASELINE_GAINS[name])
     law = LAWS[vdc_laws()[name]]
@@ -148,6 +152,12 @@ def nominal_parameters(model: mujoco.MjModel, spec: ArmSpec | None = None) -> tu
     return link_parameters(m), motor_inertias(m)
 
 
+def identified_friction(model: mujoco.MjModel, n: int) -> FrictionModel:
+    """The friction model a control engineer identifies on an exo of ``model``: Coulomb = the first ``n`` joints'
+    ``dof_frictionloss``, viscous = their ``dof_damping`` (N·m, N·m·s/rad)."""
+    return FrictionModel(np.array(model.dof_frictionloss[:n]), np.array(model.dof_damping[:n]))
+
+
 def make_controller(  # noqa: PLR0913  (the controller's keyword options: its gains, backend and limits)
     name: str,
     model: mujoco.MjModel,
@@ -164,6 +174,7 @@ def make_controller(  # noqa: PLR0913  (the controller's keyword options: its ga
     chain: Chain | None = None,
     torque_limits: np.ndarray | None = None,
     spec: ArmSpec | None = None,
+    friction: FrictionModel | None = None,
     **baseline_gains: float,
 ) -> TaskSpaceController:
     """Build one of ``CONTROLLER_NAMES`` for the arm in ``model`` with nominal parameters and the paper's gains.
@@ -175,8 +186,36 @@ def make_controller(  # noqa: PLR0913  (the controller's keyword options: its ga
     read from ``model``), for the payload bodies the nominal model leaves out and the torque limits.
     ``baseline_gains``: the gains of a non-VDC controller, passed on to its class (``BASELINE_GAINS``:
     pd-gravity ``kp``, ``zeta``; computed-torque ``omega``, ``zeta``); any other name is a ValueError.
+    ``friction``: the identified friction model a friction-compensated controller (``FRICTION_COMPENSATED``) feeds
+    forward (default: ``identified_friction(model)``, the joints' ``frictionloss`` and ``damping`` in ``model``; the
+    v2 envs pass their drives' nominal values); other controllers refuse it.
     """
     check_controller_name(name)
+    if name in FRICTION_COMPENSATED:
+        if baseline_gains:
+            raise ValueError(f"{name} takes no gains {sorted(baseline_gains)}; its gains are {controller_gains(name)}")
+        base = make_controller(
+            FRICTION_COMPENSATED[name],
+            model,
+            dt=dt,
+            backend=backend,
+            xi=xi,
+            K_B=K_B,
+            k_a=k_a,
+            gamma=gamma,
+            gamma_a=gamma_a,
+            projection_rho=projection_rho,
+            rho=rho,
+            chain=chain,
+            torque_limits=torque_limits,
+            spec=spec,
+        )
+        model_friction = friction if friction is not None else identified_friction(model, base.chain.n)
+        return FrictionCompensated(base, model_friction)
+    if friction is not None:
+        raise ValueError(
+            f"{name} takes no friction model; the friction-compensated controllers are {FRICTION_COMPENSATED}"
+        )
     check_backend(backend)
     chain = chain if chain is not None else chain_from_mujoco(model, HANDLE_SITE)
     phi0, m0 = nominal_parameters(model, spec)

@@ -32,6 +32,12 @@ CASES = {
         1.0,
     ),
     "exo/nominal": ("ExoArm-v2", {}, 0.2),
+    "residual/vdc-nal-fc/nominal": ("ExoArmResidual-v2", {"controller": "vdc-nal-fc"}, 1.0),
+    "residual/vdc-nal-fc/ranges": (
+        "ExoArmResidual-v2",
+        {"controller": "vdc-nal-fc", "hardware_options": {"coulomb_nm": (1.0, 3.0), "viscous_nms": (0.5, 1.5)}},
+        1.0,
+    ),
 }
 
 
@@ -42,6 +48,8 @@ def test_v2_compiled_equals_python_path(name: str) -> None:
     last = _run_both(ref, fast, amp * _actions(7, 120, 4), seed=5)
     assert last["truncated"] and not last["terminated"], last
     assert "drive_torque" in last["info"]
+    if kw.get("controller") == "vdc-nal-fc":
+        assert_within(fast.controller.feed_forward, ref.controller.feed_forward, loop_rtol(last["nsub"]), err_msg=name)
     for a, b in (
         (fast.exo_hardware.drives.state, ref.exo_hardware.drives.state),
         (fast.exo_hardware.encoders.reading, ref.exo_hardware.encoders.reading),
@@ -49,11 +57,13 @@ def test_v2_compiled_equals_python_path(name: str) -> None:
         assert_within(a, b, loop_rtol(last["nsub"]), err_msg=name)
 
 
-def test_v2_changes_path_mid_episode_without_losing_the_drives_state() -> None:
+@pytest.mark.parametrize("controller", ["vdc-nal", "vdc-nal-fc"])
+def test_v2_changes_path_mid_episode_without_losing_the_drives_state(controller: str) -> None:
     """Every third step on the Python path, the others compiled: the same episode as the Python path alone (the
-    delayed commands, the torque loop, the filter's velocity and the noise's draws carry across)."""
+    delayed commands, the torque loop, the filter's velocity, the noise's draws and the friction feed-forward carry
+    across)."""
     kw = {"episode_duration": 1.0, "hardware_options": {"encoder_noise_counts": 0.5, "delay_steps": 2}}
-    ref, fast = _pair("ExoArmResidual-v2", **kw)
+    ref, fast = _pair("ExoArmResidual-v2", controller=controller, **kw)
     ref.reset(seed=9)
     fast.reset(seed=9)
     assert fast.compiled, fast.compiled_reason
@@ -77,6 +87,9 @@ def test_v2_changes_path_mid_episode_without_losing_the_drives_state() -> None:
         if r[2] or r[3]:
             break
     assert calls["python"] >= 30
+    if controller == "vdc-nal-fc":  # the feed-forward is the same array on both paths, and it acted
+        assert_within(fast.controller.feed_forward, ref.controller.feed_forward, loop_rtol(ref.record.nsub))
+        assert np.max(np.abs(ref.controller.feed_forward)) > 0.1
 
 
 def test_v2_runs_compiled_by_default() -> None:

@@ -48,3 +48,33 @@ def test_friction_compensation_lowers_the_tracking_error_on_the_v2_drives() -> N
         env.close()
     probe.close()
     assert all(c < q for c, q in zip(compensated, plain, strict=True)), (plain, compensated)
+
+
+def test_vdc_nal_fc_is_vdc_nal_plus_the_identified_friction_of_its_exo() -> None:
+    """The controller name builds VDC-NAL with the feed-forward: on v2 of the drives' nominal friction (the middle
+    of a randomised range), on v1 of the model's own frictionloss and damping; its gains are VDC-NAL's."""
+    from exo_gym.control import controller_gains
+
+    assert controller_gains("vdc-nal-fc") == controller_gains("vdc-nal")
+    v2 = gym.make("ExoArmResidual-v2", controller="vdc-nal-fc", hardware_options={"coulomb_nm": (1.0, 3.0)})
+    fc = v2.unwrapped.controller
+    assert isinstance(fc, FrictionCompensated)
+    nominal = HardwareConfig().nominal(7)
+    np.testing.assert_array_equal(fc.friction.coulomb, nominal.coulomb)  # 2.0 = the range's middle
+    np.testing.assert_array_equal(fc.friction.viscous, nominal.viscous)
+    assert fc.friction.coulomb[0] == 2.0 and fc.friction.coulomb[6] == pytest.approx(0.4)
+    v1 = gym.make("ExoArmResidual-v1", controller="vdc-nal-fc").unwrapped
+    np.testing.assert_array_equal(v1.controller.friction.coulomb, v1.model.dof_frictionloss[:7])
+    np.testing.assert_array_equal(v1.controller.friction.viscous, v1.model.dof_damping[:7])
+    with pytest.raises(ValueError, match="takes no friction model"):
+        make_controller("vdc-nal", v1.controller_model, friction=fc.friction)
+
+
+def test_the_feed_forward_is_reset_with_the_controller() -> None:
+    env = gym.make("ExoArmResidual-v2", controller="vdc-nal-fc").unwrapped
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(np.zeros(7, np.float32))
+    assert np.max(np.abs(env.controller.feed_forward)) > 0.0
+    env.reset(seed=1)
+    np.testing.assert_array_equal(env.controller.feed_forward, 0.0)

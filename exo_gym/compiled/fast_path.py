@@ -23,6 +23,7 @@ from controllers.baselines import ComputedTorqueController, PDGravityController
 from controllers.errors import NUMERICAL_ERRORS
 from controllers.fast import FastDiagnostics, FastVDCController, out_size
 from controllers.fast.layout import CW, GW, SW, WW, XW
+from controllers.friction import FrictionCompensated
 from exo_gym.compiled import loop_layout as L
 from exo_gym.compiled.mujoco_capi import data_address, function_addresses, model_address
 from exo_gym.compiled.substep_loop import env_step
@@ -90,11 +91,20 @@ def controller_kind(low_level: Any) -> tuple[int, Any, str]:
     c = low_level.controller
     if type(c) is FastVDCController:
         return L.CTRL_VDC, c, ""
+    if type(c) is FrictionCompensated and type(c.controller) is FastVDCController:
+        return L.CTRL_VDC, c.controller, ""  # the feed-forward: friction_table(low_level)
     baseline = type(c) in (PDGravityController, ComputedTorqueController)
     kernel = getattr(c, "_kernel", None)
     if baseline and type(kernel) is FastVDCController:
         return (L.CTRL_PD if type(c) is PDGravityController else L.CTRL_CT), kernel, ""
     return -1, None, f"controller {type(c).__name__} without the numba kernel (backend 'reference' or a custom law)"
+
+
+def friction_table(low_level: Any) -> np.ndarray | None:
+    """The (n, 4) table of a friction-compensated VDC controller under ``low_level`` (``FrictionCompensated``),
+    which the loop steps in place; None for any other controller."""
+    c = getattr(low_level, "controller", None)
+    return c.table if type(c) is FrictionCompensated else None
 
 
 def _kernel_arrays(kernel: Any) -> tuple[np.ndarray, ...]:
@@ -171,6 +181,12 @@ class CompiledStepper:
         if kind == L.CTRL_VDC:
             iset[L.I_ALLOW] = int(low_level.allow_inconsistent)
             iset[L.I_ADAPT_MOTORS] = int(kernel.adapt_motors)
+        ff = friction_table(low_level) if kind == L.CTRL_VDC else None
+        iset[L.I_FRICTION_FF] = int(ff is not None)
+        self.friction_ff = ff if ff is not None else np.zeros((n, 4))  # held: the loop reads it by address
+        if self.friction_ff.shape != (n, 4) or self.friction_ff.dtype != np.float64:
+            raise ValueError("the friction feed-forward's table must be (n, 4) float64")
+        P[L.P_FRICTION_FF] = _address(self.friction_ff)
         self.iset = iset
         self.rset = np.zeros(L.RW)
         self.rset[L.R_DT], self.rset[L.R_MAXV] = config.dt, config.max_joint_velocity

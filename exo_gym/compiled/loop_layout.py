@@ -74,6 +74,7 @@ ADDRESSES = Layout(
         ("encoder_reading", 1),  # Encoders.reading (2, n) [q; q̇]
         ("encoder_noise", 1),  # (frame_skip, n) this step's noise in counts
         ("frictionloss", 1),  # MjModel.dof_frictionloss (the exo's n first)
+        ("friction_ff", 1),  # FrictionCompensated.table (n, 4) [F_c, F_v, ε, last feed-forward]
     ),
 )
 P_MODEL = ADDRESSES.offset("model")
@@ -130,6 +131,7 @@ P_DROTOR = ADDRESSES.offset("drive_rotor")
 P_ENC = ADDRESSES.offset("encoder_reading")
 P_ENC_NOISE = ADDRESSES.offset("encoder_noise")
 P_FRICTION = ADDRESSES.offset("frictionloss")
+P_FRICTION_FF = ADDRESSES.offset("friction_ff")
 PW = ADDRESSES.width
 
 SETTINGS = Layout(
@@ -169,6 +171,7 @@ SETTINGS = Layout(
         ("buf_interaction_peak", 1),
         ("obs_size", 1),  # the base observation's size (the buffer's obs field)
         ("hardware", 1),  # 1: the v2 drives and encoders (exo_gym.drives) between the controller and the joints
+        ("friction_ff", 1),  # 1: the VDC controller's torque has the identified friction's feed-forward added
     ),
 )
 I_SITE = SETTINGS.offset("site")
@@ -205,6 +208,7 @@ I_BUF_INTERACTION_SQ = SETTINGS.offset("buf_interaction_sq")
 I_BUF_INTERACTION_PEAK = SETTINGS.offset("buf_interaction_peak")
 I_OBS_SIZE = SETTINGS.offset("obs_size")
 I_HARDWARE = SETTINGS.offset("hardware")
+I_FRICTION_FF = SETTINGS.offset("friction_ff")
 IW = SETTINGS.width
 
 REAL_SETTINGS = Layout(

@@ -77,6 +77,7 @@ from exo_gym.compiled.loop_layout import (
     I_BUF_SATURATED,
     I_BUF_TORQUE,
     I_CTRL,
+    I_FRICTION_FF,
     I_HANDLE_COUPLING,
     I_HARDWARE,
     I_INTENT,
@@ -118,6 +119,7 @@ from exo_gym.compiled.loop_layout import (
     P_FN_STEP1,
     P_FN_STEP2,
     P_FRICTION,
+    P_FRICTION_FF,
     P_G,
     P_HPOS,
     P_HQUAT,
@@ -332,6 +334,22 @@ def controller_torque_with(
             for j in range(n):
                 llv[j] = outj[at(OUT_TAU, n) + j]
     for j in range(n):
+        if not math.isfinite(llv[j]):
+            return STOP_TORQUE
+    return STOP_OK
+
+
+@njit(cache=True)
+def friction_feed_forward(out, fft, llv):
+    """``controllers.friction.FrictionCompensated``'s step after its controller's: the feed-forward of the
+    identified friction at this step's required velocity, τ_f = F_c tanh(q̇_r/ε) + F_v q̇_r (``FrictionModel.
+    torque``), into ``fft[:, 3]`` and added to the torque ``llv``; STOP_TORQUE if it is not finite."""
+    n = llv.shape[0]
+    for j in range(n):
+        qdr = out[at(OUT_QD_R, n) + j]
+        ff = fft[j, 0] * math.tanh(qdr / fft[j, 2]) + fft[j, 1] * qdr
+        fft[j, 3] = ff
+        llv[j] += ff
         if not math.isfinite(llv[j]):
             return STOP_TORQUE
     return STOP_OK
@@ -710,6 +728,9 @@ def env_step(
     enc, noise = carray(f64_ptr(P[P_ENC]), (2, n)), carray(f64_ptr(P[P_ENC_NOISE]), (iset[I_SKIP], n))
     tau_m, theta_m, omega_m, applied = dstate[:, 0], dstate[:, 1], dstate[:, 2], dstate[:, 3]
     tau_in = np.empty(n)
+    fc = iset[I_FRICTION_FF] != 0  # FrictionCompensated: its table [F_c, F_v, ε, last feed-forward], in place
+    fft = carray(f64_ptr(P[P_FRICTION_FF]), (n, 4))
+    at_ff = np.empty(n) if fc else at_  # the controller's torque offset: the action and the last feed-forward
     tqn, jt = np.empty(4), np.empty((3, n))  # the substeps' scratch, allocated once per step
     person_tmp, strapped_tmp = np.empty(PERSON_SCRATCH), np.empty(STRAPPED_SCRATCH)
     nsub = cnt[CN_NSUB]
@@ -736,6 +757,9 @@ def env_step(
             for j in range(n):
                 q[j] = enc[0, j] if hw else qpos[j]
                 qd[j] = enc[1, j] if hw else qvel[j]
+            if fc:
+                for j in range(n):
+                    at_ff[j] = at_[j] + fft[j, 3]
             stop = controller_torque_with(
                 kind,
                 iset[I_ALLOW] != 0,
@@ -743,7 +767,7 @@ def env_step(
                 dt,
                 q,
                 qd,
-                at_,
+                at_ff,
                 tpos[nsub],
                 tquat[nsub],
                 ttwist[nsub],
@@ -764,6 +788,8 @@ def env_step(
                 tqn,
                 jt,
             )
+            if fc and stop == STOP_OK:
+                stop = friction_feed_forward(out, fft, llv)
             if stop == STOP_TORQUE:
                 for j in range(n):
                     llbad[j] = llv[j]

@@ -111,6 +111,23 @@ class HardwareConfig:
                 v[f.name] = float(rng.integers(int(lo), int(hi) + 1)) if integer else float(rng.uniform(lo, hi))
             else:
                 v[f.name] = float(x)
+        return self._params(v, n)
+
+    def nominal(self, n: int) -> HardwareParams:
+        """The hardware a control engineer identifies on the bench: each value, or the middle of its range
+        (integers rounded down)."""
+        v: dict[str, float] = {}
+        for f in fields(self):
+            x = getattr(self, f.name)
+            if isinstance(x, list | tuple | np.ndarray):
+                mid = 0.5 * (float(x[0]) + float(x[1]))
+                v[f.name] = float(math.floor(mid)) if self._BOUNDS[f.name][2] else mid
+            else:
+                v[f.name] = float(x)
+        return self._params(v, n)
+
+    @staticmethod
+    def _params(v: dict[str, float], n: int) -> HardwareParams:
         scale = np.where(np.arange(n) < LARGE_DRIVES, 1.0, v["wrist_factor"])
         return HardwareParams(
             delay_steps=int(v["delay_steps"]),

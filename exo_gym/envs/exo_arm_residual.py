@@ -9,7 +9,13 @@ import numpy as np
 from gymnasium import utils
 from gymnasium.spaces import Box
 
-from exo_gym.control import ControllerAdapter, check_controller_kwargs, check_controller_name, make_controller
+from exo_gym.control import (
+    FRICTION_COMPENSATED,
+    ControllerAdapter,
+    check_controller_kwargs,
+    check_controller_name,
+    make_controller,
+)
 from exo_gym.envs.exo_arm import ExoArmEnv
 
 
@@ -96,8 +102,9 @@ class ExoArmResidualEnv(ExoArmEnv):
             **kwargs,
         )
         try:
+            friction = self.exo_hardware.identified_friction(self.model) if controller in FRICTION_COMPENSATED else None
             self.controller = make_controller(
-                controller, self.controller_model, backend=controller_backend, spec=self.arm, **gains
+                controller, self.controller_model, backend=controller_backend, spec=self.arm, friction=friction, **gains
             )
         except TypeError as exc:
             raise ValueError(f"invalid controller_kwargs {sorted(gains)} for {controller}: {exc}") from exc

@@ -9,6 +9,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from controllers.friction import FrictionModel
 from exo_gym.drives import Drives, Encoders
 from exo_gym.drives.hardware import HardwareConfig
 
@@ -30,6 +31,12 @@ class IdealExo:
     def reset(self, rng: np.random.Generator, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         """Draw the episode's hardware (last, after every other draw) at the start state in ``data``."""
         return None
+
+    def identified_friction(self, model: mujoco.MjModel) -> FrictionModel:
+        """The joint friction a control engineer identifies on this exo (the friction-compensated controllers'
+        model): the joints' own ``frictionloss`` and ``damping`` in ``model``."""
+        n = self.n
+        return FrictionModel(np.array(model.dof_frictionloss[:n]), np.array(model.dof_damping[:n]))
 
     def joints(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """The exo's joint angles and velocities as the controllers read them."""
@@ -81,6 +88,12 @@ class BuiltExo(IdealExo):
         self.encoders.reset(hp.encoder_bits, hp.velocity_filter_hz, hp.encoder_noise_counts, data.qpos[: self.n], rng)
         if self.drives.backlash:
             mujoco.mj_forward(model, data)
+
+    def identified_friction(self, model: mujoco.MjModel) -> FrictionModel:
+        """The drives' nominal friction (``HardwareConfig.nominal``: the middle of a randomised range), Coulomb
+        F_c and viscous F_v; the episode's drawn friction and its Stribeck peak stay unknown to the controller."""
+        p = self._config.nominal(self.n)
+        return FrictionModel(p.coulomb, p.viscous)
 
     def joints(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         return self.encoders.q, self.encoders.qd

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-COLOURS = {"vdc-nal": "C0", "vdc-nal-robust": "C1", "pd-gravity": "C2", "computed-torque": "C3"}
+COLOURS = {"vdc-nal": "C0", "vdc-nal-robust": "C1", "pd-gravity": "C2", "computed-torque": "C3", "vdc-nal-fc": "C4"}
 
 
 def _figure() -> Any:

@@ -2,7 +2,8 @@
 
 Each family tunes the CLIK gain ξ (shared: every family tracks the same CLIK reference) and **two gains per joint**:
 
-- VDC (``vdc-nal``, ``vdc-nal-robust``): the link's K_B scale sᵢ and its actuator damping k_aᵢ (eq. 47), with
+- VDC (``vdc-nal``, ``vdc-nal-robust``, and ``vdc-nal-fc``, VDC-NAL with the identified friction's feed-forward,
+  whose model is identified and not searched): the link's K_B scale sᵢ and its actuator damping k_aᵢ (eq. 47), with
   K_Bᵢ = diag(F sᵢ I₃, M sᵢ I₃): the force rows' level F and the moment rows' level M are shared (K_B multiplies a
   velocity error in m/s on its force rows and in rad/s on its moment rows, eq. 43, so one scalar for both rows makes
   one of them wrong), and the adaptation gain γ = γ_a (eq. 31/48);
@@ -58,6 +59,7 @@ _VDC = (
 FAMILY_SPACES: dict[str, tuple[Gain, ...]] = {
     "vdc-nal": _VDC,
     "vdc-nal-robust": _VDC,
+    "vdc-nal-fc": _VDC,
     "pd-gravity": (
         _XI,
         Gain("kp", 3.0, 1e5, per_joint=True, default=300.0),
