@@ -30,7 +30,7 @@ config.json and the TensorBoard folder (``tb/<algo>_<base>_1``)."""
 DEFAULT_BASE = "vdc-nal-robust"
 ENV_IDS = {**{name: "ExoArmResidual-v0" for name in CONTROLLER_NAMES}, "none": "ExoArm-v0"}
 """The env of a base, in its v0 spelling (``TrainConfig.env_id`` puts the run's version on it)."""
-VERSIONS = ("v1", "v0")
+VERSIONS = ("v1", "v0", "v2")
 """v1: the strapped wearer (the default of a new run); v0: the payload wearer of the paper's setting."""
 
 

@@ -35,17 +35,41 @@ def agent_env(args: argparse.Namespace) -> str:
     return env_id_of("vdc-nal-robust", args.env[-2:])
 
 
-VDC_NAL_TARGETS = ("vdc-nal", "vdc-nal-robust")
-"""The controllers of the rows the claim's reference is chosen from (the better of paper-gain and tuned VDC-NAL)."""
+VDC_NAL_TARGETS = ("vdc-nal", "vdc-nal-robust", "vdc-nal-fc")
+"""The controllers of the rows the claim's reference is chosen from (the better of paper-gain and tuned VDC-NAL,
+either law, with or without the friction feed-forward)."""
 
-CLASSICAL = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
-TUNED = ("vdc-nal", "vdc-nal-robust", "pd-gravity", "computed-torque")
+CLASSICAL = ("vdc-nal", "vdc-nal-robust", "vdc-nal-fc", "pd-gravity", "computed-torque")
+TUNED = ("vdc-nal", "vdc-nal-robust", "vdc-nal-fc", "pd-gravity", "computed-torque")
+
+ENCODER_BITS = 17
+"""The joint encoders' resolution of the paper's hardware (``exo_gym.drives.hardware``: ExoArm-v2's nominal)."""
+
+HANDLE_LEVER_M = 0.6
+"""m: the handle's distance from the shoulder, the lever one encoder count moves it by."""
+
+EQUIVALENCE_MARGINS: dict[str, tuple[float, str]] = {
+    "pos_rmse_mm": (
+        1e3 * 2.0 * np.pi / 2**ENCODER_BITS * HANDLE_LEVER_M,
+        f"one count of a {ENCODER_BITS}-bit joint encoder at the handle ({HANDLE_LEVER_M} m): what the exo can resolve",
+    ),
+    "ori_rmse_deg": (float(np.degrees(2.0 * np.pi / 2**ENCODER_BITS)), f"one count of a {ENCODER_BITS}-bit encoder"),
+    "rms_interaction_force": (0.5, "0.5 N: below what a person tells apart at the arm and a cuff sensor resolves"),
+}
+"""Metric → (margin of practical equivalence in its unit, why): a difference inside ±margin is no difference a
+wearer or the exo's own sensors could tell."""
 
 
 def seed_runs(out: Path, algo: str, seeds: list[int], scratch: bool) -> dict[tuple[int, str], Path]:
     """{(seed, kind): run dir}, kind "residual" or "scratch": OUT/runs/seed<s>/<algo>_<kind>."""
     kinds = ("residual", "scratch") if scratch else ("residual",)
     return {(s, k): out / "runs" / f"seed{s}" / f"{algo}_{k}" for s in seeds for k in kinds}
+
+
+def reward_env_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """The reward weights the agents train with (``--interaction-weight``), for the classical rows' env too."""
+    weight = getattr(args, "interaction_weight", None)
+    return {} if weight is None else {"interaction_force_weight": weight}
 
 
 def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
@@ -56,6 +80,7 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     from agents.headline import base_row_label
     from exo_gym.experiments.evaluation import evaluate_controllers
 
+    reward = reward_env_kwargs(args)  # the agents' reward, so that every row's return and shares compare
     rows = evaluate_controllers(
         env_id=agent_env(args),
         names=list(CLASSICAL),
@@ -63,6 +88,7 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
         seed=args.eval_seed,
         human=args.human,
         progress=False,
+        env_kwargs=reward,
     )
     base_kwargs = getattr(args, "base_kwargs", None)
     if base_kwargs is not None or args.base not in CLASSICAL:  # the agents' base at their gains
@@ -74,6 +100,7 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
             human=args.human,
             progress=False,
             controller_kwargs=base_kwargs,
+            env_kwargs=reward,
         )[args.base]
         rows[base_row_label(args)] = {**r, "tuned_gains": base_kwargs, "target": args.base}
     for f in sorted(Path(args.tuned).glob("*.json")):
@@ -93,6 +120,7 @@ def classical_rows(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
             human=args.human,
             progress=False,
             controller_kwargs=kw,
+            env_kwargs=reward,
         )[target]
         r["tuned_gains"] = kw
         r["tuning_report"] = str(f)
@@ -129,6 +157,46 @@ def improvement_scores(agents: dict[int, dict[str, Any]], ref: dict[str, Any], k
 
     b = per_episode(ref, key)
     return np.array([improvement_pct(per_episode(agents[s], key), b) for s in sorted(agents)])
+
+
+def absolute_differences(agents: dict[int, dict[str, Any]], ref: dict[str, Any], key: str) -> np.ndarray:
+    """(seeds, episodes) agent − ``ref`` on each episode in the metric's own unit (negative: lower than ``ref``)."""
+    b = per_episode(ref, key)
+    return np.array([per_episode(agents[s], key) - b for s in sorted(agents)])
+
+
+def equivalence(diff: dict[str, Any], margin: float) -> str:
+    """The verdict of an interval of differences (lower is better) against ±``margin``: "better" or "worse" when
+    the whole interval lies beyond the margin, "equivalent" when it lies inside it, else "inconclusive"."""
+    lo, hi = diff["ci95"]
+    if lo is None or hi is None:
+        return "inconclusive"
+    if hi < -margin:
+        return "better"
+    if lo > margin:
+        return "worse"
+    if -margin <= lo and hi <= margin:
+        return "equivalent"
+    return "inconclusive"
+
+
+def absolute_comparison(agents: dict[int, dict[str, Any]], ref: dict[str, Any]) -> dict[str, Any]:
+    """Each metric of ``EQUIVALENCE_MARGINS`` the rows share: the agents' difference from ``ref`` in absolute units
+    (IQM and interval over seeds and episodes), its margin and the verdict."""
+    out: dict[str, Any] = {}
+    for key, (margin, why) in EQUIVALENCE_MARGINS.items():
+        if not all(key in m for r in (ref, *agents.values()) for m in r["per_episode"]):
+            continue
+        d = interval(absolute_differences(agents, ref, key))
+        out[key] = {**d, "margin": margin, "margin_reason": why, "verdict": equivalence(d, margin)}
+    return out
+
+
+def reward_shares(summary: dict[str, Any]) -> dict[str, Any] | None:
+    """The mean return over the episodes and each reward term's share of it (``exo_gym.experiments.metrics``)."""
+    if "reward_shares" not in summary:
+        return None
+    return {"return_mean": summary["return_mean"], "shares": summary["reward_shares"]}
 
 
 def interval(scores: np.ndarray, seed: int = 0) -> dict[str, Any]:
@@ -297,6 +365,11 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         "claim_vs_base": improvement.get(base_row_label(args), improvement.get(args.base)),
         "improvement_vs": improvement,
         "residual_pos_rmse_mm": interval(pooled),
+        "absolute_vs": {k: absolute_comparison(agents, rows[k]) for k in rows},
+        "reward_shares": {
+            **{k: reward_shares(r) for k, r in rows.items()},
+            **{f"residual seed {s}": reward_shares(r) for s, r in agents.items()},
+        },
         "rows": rows,
         "agents": {str(s): v for s, v in agents.items()},
         "agents_best_checkpoint": {str(s): v for s, v in best.items()},
@@ -319,5 +392,11 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         f"reference {reference}: {rows[reference]['pos_rmse_mm_mean']:.2f} mm; residual over {len(agents)} seeds: "
         f"IQM improvement {c['iqm']:+.1f} % (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f} %)"
     )
+    a = data["absolute_vs"][reference].get("pos_rmse_mm")
+    if a is not None and a["iqm"] is not None:
+        print(
+            f"  in absolute units: {a['iqm']:+.4f} mm (95 % CI {a['ci95'][0]:+.4f} … {a['ci95'][1]:+.4f} mm) against a "
+            f"margin of practical equivalence of ±{a['margin']:.4f} mm: {a['verdict']}"
+        )
     print(f"wrote {out / 'results.json'}")
     return 0

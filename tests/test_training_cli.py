@@ -190,7 +190,7 @@ def test_a_run_made_before_base_named_its_controller_is_not_resumed_under_anothe
 
 
 def test_the_env_version_of_a_run(tmp_path: Path) -> None:
-    """A new run trains on v1 (the strapped wearer) unless told v0; a resume keeps the run's own version (a run
+    """A new run trains on v1 (the strapped wearer) unless told v0 or v2; a resume keeps the run's own version (a run
     made before versions trained on v0) and refuses another; the v1 envs use v0's bundled hyperparameters."""
     import json
 
@@ -198,8 +198,9 @@ def test_the_env_version_of_a_run(tmp_path: Path) -> None:
 
     assert TrainConfig().env_id == "ExoArmResidual-v1" and TrainConfig(version="v0").env_id == "ExoArmResidual-v0"
     assert TrainConfig(base="none", version="v0").env_id == "ExoArm-v0"
+    assert TrainConfig(version="v2").env_id == "ExoArmResidual-v2"  # v1 on the exo's drives and encoders
     with pytest.raises(ValueError, match="version must be one of"):
-        TrainConfig(version="v2")
+        TrainConfig(version="v3")
     run = tmp_path / "old"
     run.mkdir()
     (run / "config.json").write_text(json.dumps({"config": {"base": "vdc-nal-robust"}, "env_id": "ExoArmResidual-v0"}))

@@ -29,9 +29,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", default="sac", choices=tuple(ALGOS), help="RL algorithm of both agents")
     p.add_argument(
         "--env",
-        choices=("ExoArm-v1", "ExoArm-v0"),
+        choices=("ExoArm-v1", "ExoArm-v0", "ExoArm-v2"),
         default="ExoArm-v1",
-        help="the wearer the agents train on and every row runs on (v1 strapped in, v0 the paper's payload wearer)",
+        help="the wearer and exo the agents train on and every row runs on (v1 strapped in, v2 the same on the exo's "
+        "drives and encoders, v0 the paper's payload wearer)",
     )
     p.add_argument(
         "--base",

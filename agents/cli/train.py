@@ -78,10 +78,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--env",
-        choices=("ExoArm-v1", "ExoArm-v0"),
+        choices=("ExoArm-v1", "ExoArm-v0", "ExoArm-v2"),
         default=None,
-        help="the wearer: ExoArm-v1 (strapped in; ExoArmResidual-v1 under a controller) or ExoArm-v0 (the paper's "
-        "payload wearer) (None: v1 for a new run, the run's own with --resume)",
+        help="the wearer: ExoArm-v1 (strapped in; ExoArmResidual-v1 under a controller), ExoArm-v2 (the same on the "
+        "exo's drives and encoders) or ExoArm-v0 (the paper's payload wearer) (None: v1 for a new run, the run's "
+        "own with --resume)",
     )
     p.add_argument(
         "--base",

@@ -40,7 +40,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(those are pickles: pass it only for runs you trust)",
     )
     options.seed(p, "episode seed (the baseline evaluation's are 0, 1, …)", default=0)
-    p.add_argument("--env", choices=("ExoArm-v1", "ExoArm-v0"), default="ExoArm-v1", help="v1: the strapped wearer")
+    p.add_argument(
+        "--env",
+        choices=("ExoArm-v1", "ExoArm-v0", "ExoArm-v2"),
+        default="ExoArm-v1",
+        help="v1: the strapped wearer; v2: on the exo's drives and encoders",
+    )
     p.add_argument("--human", choices=HUMAN_MODES, default="intent", help="wearer model (v0; v1: intent)")
     p.add_argument(
         "--intent",

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from exo_gym.reward import REWARD_TERMS
+
 AXES = ("x", "y", "z")
 
 
@@ -45,6 +47,7 @@ class EpisodeLog:
     energy: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (T,) J, Σ|τᵀq̇|dt over each step's substeps
     human_at_cap: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (T,) 1: the person at their cap
     muscle_activation: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (T, muscles), the myoarm wearer
+    reward_terms: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (T, terms) exo_gym.reward.REWARD_TERMS
 
     def metrics(self) -> dict[str, float]:
         """Scalar metrics of this episode."""
@@ -86,6 +89,22 @@ class EpisodeLog:
             out["rms_interaction_force"] = out["rms_human_force"]
             out["peak_interaction_force"] = out["peak_human_force"]
         out.update(effort_metrics(self.muscle_activation))
+        out.update(self.return_metrics())
+        return out
+
+    def return_metrics(self) -> dict[str, float]:
+        """The episode's return and each reward term's part of it (``return_<term>``, the sum over the steps of
+        ``info["reward_<term>"]``, ``exo_gym.reward.REWARD_TERMS``' order) and its share of the return
+        (``share_<term>``: a fraction of the total; every term is a penalty, so the shares are in [0, 1])."""
+        r = self.reward_terms
+        if r.ndim != 2 or r.shape[1] != len(REWARD_TERMS) or not len(r) or not np.all(np.isfinite(r)):
+            return {}
+        parts = r.sum(axis=0)
+        total = float(parts.sum())
+        out = {"return": total}
+        for term, part in zip(REWARD_TERMS, parts, strict=True):
+            out[f"return_{term.name}"] = float(part)
+            out[f"share_{term.name}"] = float(part / total) if total != 0.0 else float("nan")
         return out
 
     def wearer_metrics(self) -> dict[str, float]:
@@ -180,5 +199,13 @@ def summarize(logs: Sequence[EpisodeLog], controller: Any = None) -> dict[str, A
         out["summed_activation_std"] = float(np.std([m["summed_activation"] for m in per]))
         out["peak_summed_activation"] = float(np.max([m["peak_summed_activation"] for m in per]))
         out["rms_activation"] = float(np.sqrt(np.mean([m["rms_activation"] ** 2 for m in per])))
+    if per and all("return" in m for m in per):  # the return and each reward term's share of it, over episodes
+        total = float(np.sum([m["return"] for m in per]))
+        out["return_mean"] = total / len(per)
+        out["return_std"] = float(np.std([m["return"] for m in per]))
+        out["reward_shares"] = {
+            t.name: float(np.sum([m[f"return_{t.name}"] for m in per]) / total) if total else float("nan")
+            for t in REWARD_TERMS
+        }
     out["per_episode"] = per
     return out

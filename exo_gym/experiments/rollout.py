@@ -12,6 +12,7 @@ import numpy as np
 from controllers.errors import NUMERICAL_ERRORS
 from exo_gym.experiments.metrics import EpisodeLog
 from exo_gym.observation import OBS_LAYOUT, ObservationLayout
+from exo_gym.reward import REWARD_TERMS
 
 
 def run_episode(
@@ -49,6 +50,7 @@ def run_episode(
         "en",
         "cap",
         "act",
+        "rew",
     )
     rec: dict[str, list] = {k: [] for k in keys}
     couplings = tuple(getattr(getattr(base, "wearer", None), "measured_couplings", ()))
@@ -80,6 +82,7 @@ def run_episode(
         rec["sat"].append(int(info.get("saturated_substeps", 0)))
         rec["en"].append(float(info.get("energy", np.nan)))
         rec["cap"].append(float(info.get("human_at_cap", np.nan)))
+        rec["rew"].append([float(info.get(term.info_key, np.nan)) for term in REWARD_TERMS])
         if couplings:  # the strapped wearer: every coupling's mean square over the step, its peak, the person's torque
             rec["ims"].append([np.asarray(info["interaction_rms"][c], dtype=float) ** 2 for c in couplings])
             rec["ipk"].append([float(info["interaction_peak"][c]) for c in couplings])
@@ -123,6 +126,7 @@ def run_episode(
         energy=arr("en", ()),
         human_at_cap=arr("cap", ()),
         muscle_activation=np.asarray(rec["act"], dtype=float) if rec["act"] else np.zeros((0, 0)),
+        reward_terms=arr("rew", (len(REWARD_TERMS),)),
     )
 
 
