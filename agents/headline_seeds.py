@@ -236,6 +236,23 @@ def profile_plot(rows: dict[str, dict[str, Any]], agents: dict[int, dict[str, An
     plt.close(fig)
 
 
+def print_claim(data: dict[str, Any], rows: dict[str, Any], improvement: dict[str, Any], reference: str) -> None:
+    """The claim on the console: the relative improvement over the reference and the difference in absolute units
+    beside its margin of practical equivalence."""
+    c = improvement[reference]["pos"]
+    print(
+        f"reference {reference}: {rows[reference]['pos_rmse_mm_mean']:.2f} mm; "
+        f"residual over {len(data['agents'])} seeds: "
+        f"IQM improvement {c['iqm']:+.1f} % (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f} %)"
+    )
+    a = data["absolute_vs"][reference].get("pos_rmse_mm")
+    if a is not None and a["iqm"] is not None:
+        print(
+            f"  in absolute units: {a['iqm']:+.4f} mm (95 % CI {a['ci95'][0]:+.4f} … {a['ci95'][1]:+.4f} mm) against a "
+            f"margin of practical equivalence of ±{a['margin']:.4f} mm: {a['verdict']}"
+        )
+
+
 def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """Train (unless --skip-train) one residual agent per seed in ``args.seeds`` (two at a time), evaluate every
     row on the held-out episodes and write OUT/results.json, OUT/performance_profile.png, OUT/learning_curves.png."""
@@ -387,16 +404,6 @@ def run(p: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     learning_curves(
         {f"residual seed {s}": d for (s, kind), d in runs.items() if kind == "residual"}, out / "learning_curves.png"
     )
-    c = improvement[reference]["pos"]
-    print(
-        f"reference {reference}: {rows[reference]['pos_rmse_mm_mean']:.2f} mm; residual over {len(agents)} seeds: "
-        f"IQM improvement {c['iqm']:+.1f} % (95 % CI {c['ci95'][0]:+.1f} … {c['ci95'][1]:+.1f} %)"
-    )
-    a = data["absolute_vs"][reference].get("pos_rmse_mm")
-    if a is not None and a["iqm"] is not None:
-        print(
-            f"  in absolute units: {a['iqm']:+.4f} mm (95 % CI {a['ci95'][0]:+.4f} … {a['ci95'][1]:+.4f} mm) against a "
-            f"margin of practical equivalence of ±{a['margin']:.4f} mm: {a['verdict']}"
-        )
+    print_claim(data, rows, improvement, reference)
     print(f"wrote {out / 'results.json'}")
     return 0
