@@ -17,11 +17,14 @@ into the null space of the task. Its callers:
 * ``controllers.fast.kinematics._clik``, the numba twin: it multiplies the same step out as
   Δq = z + Jᵀ A⁻¹ (v − J z) and solves with a Cholesky factor; its gains are packed from the ``CLIK`` it is
   given (``tests/test_dls.py`` holds it equal to ``dls_step``).
+* ``exo_gym.compiled.clik_kernel.dls_null_step``, the Cholesky form of the intended-motion table's twin
+  (``clik_table`` by default; ``tests/test_clik_table_twin.py`` holds it equal to ``dls_step``).
 
 Which floating-point operations are taken is part of the contract, since they keep the env's recorded results bit
 for bit: without z the step is Jᵀ · solve(A, v), one LU solve of v and no inverse formed (the strap-in IK's
 operations); with z, J⁺ = solve(A, J)ᵀ (one LU solve of J's columns) and N are formed, then J⁺ v + N z
-(``clik_table``'s operations; the numpy CLIK, which runs in the env on ``backend="reference"`` and in the
+(``clik_table_reference``'s operations; the env's default table comes from the twin's Cholesky form, equal to
+round-off; the numpy CLIK, which runs in the env on ``backend="reference"`` and in the
 handle-force adapter's default, formed J⁺ = Jᵀ · inv(A) until this module and agrees with that to round-off).
 """
 

@@ -1,6 +1,8 @@
 """MuJoCo's C API reached from numba-compiled code: the addresses of ``mj_step1``, ``mj_step2``, ``mj_applyFT`` and
-``mj_objectVelocity`` in the ``libmujoco`` shared library that the ``mujoco`` Python package itself links (so the
-same library instance and global state), and numba intrinsics that call a C function through such an address.
+``mj_objectVelocity`` (the substep loop's ``FUNCTIONS``) and of ``mj_kinematics``, ``mj_comPos``, ``mj_jacSite`` and
+``mju_mat2Quat`` (the CLIK table's ``KINEMATICS_FUNCTIONS``) in the ``libmujoco`` shared library that the ``mujoco``
+Python package itself links (so the same library instance and global state), and numba intrinsics that call a C
+function through such an address.
 
 The raw ``mjModel*``/``mjData*`` pointers come from the bindings' ``_address`` attribute, which is not a public
 API of the ``mujoco`` package; ``capi_problem()`` checks everything this module relies on (the pinned version, the
@@ -25,6 +27,11 @@ TESTED_MUJOCO_VERSIONS = ("4.0.1",)
 
 FUNCTIONS = ("mj_step1", "mj_step2", "mj_applyFT", "mj_objectVelocity")
 """The C functions the compiled substep loop calls, in the order of ``function_addresses()``."""
+
+KINEMATICS_FUNCTIONS = ("mj_kinematics", "mj_comPos", "mj_jacSite", "mju_mat2Quat")
+"""The C functions the compiled CLIK table calls (``exo_gym.compiled.clik_kernel``), in the order of
+``addresses_of(KINEMATICS_FUNCTIONS)``: ``call_step`` calls the first two (the same ``void fn(const mjModel*,
+mjData*)`` signature as mj_step1), ``call_jac_site`` the third, ``call_mat2quat`` the fourth."""
 
 
 def _library_path() -> Path | None:
@@ -63,9 +70,25 @@ def capi_problem() -> str | None:
 
 def function_addresses() -> tuple[int, ...]:
     """Addresses of ``FUNCTIONS`` (call ``capi_problem()`` first)."""
+    return addresses_of(FUNCTIONS)
+
+
+def symbols_problem(names: tuple[str, ...]) -> str | None:
+    """None if the C library has every function of ``names`` (after ``capi_problem()`` is None), else why not."""
+    try:
+        lib = _library()
+        for name in names:
+            getattr(lib, name)
+    except (OSError, AttributeError) as exc:
+        return f"MuJoCo's C library is not usable from compiled code ({exc})"
+    return None
+
+
+def addresses_of(names: tuple[str, ...]) -> tuple[int, ...]:
+    """Addresses of the C functions ``names`` in the library the bindings link (check ``symbols_problem`` first)."""
     lib = _library()
     addresses = []
-    for name in FUNCTIONS:
+    for name in names:
         address = ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
         if address is None:  # a symbol ctypes found is never at NULL; the check narrows the Optional
             raise RuntimeError(f"{name} resolved to a NULL address")
@@ -151,6 +174,39 @@ def call_object_velocity(typingctx, fn, m, d, objtype, objid, res, flg_local):
         return context.get_dummy_value()
 
     return types.void(fn, m, d, objtype, objid, res, flg_local), codegen
+
+
+@intrinsic
+def call_jac_site(typingctx, fn, m, d, jacp, jacr, site):
+    """``mj_jacSite(m, d, jacp[3·nv], jacr[3·nv], site)``; the Jacobians as data addresses (0: not computed)."""
+    if not all(isinstance(t, types.Integer) for t in (fn, m, d, jacp, jacr, site)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        f, pm, pd, pp, pr, s = args
+        fnty = ir.FunctionType(ir.VoidType(), [_I8P] * 4 + [_I32])
+        builder.call(
+            builder.inttoptr(f, fnty.as_pointer()),
+            [_ptr(builder, x) for x in (pm, pd, pp, pr)] + [_int32(builder, s)],
+        )
+        return context.get_dummy_value()
+
+    return types.void(fn, m, d, jacp, jacr, site), codegen
+
+
+@intrinsic
+def call_mat2quat(typingctx, fn, quat, mat):
+    """``mju_mat2Quat(quat[4], mat[9])``; both as data addresses."""
+    if not all(isinstance(t, types.Integer) for t in (fn, quat, mat)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        f, pq, pm = args
+        fnty = ir.FunctionType(ir.VoidType(), [_I8P, _I8P])
+        builder.call(builder.inttoptr(f, fnty.as_pointer()), [_ptr(builder, pq), _ptr(builder, pm)])
+        return context.get_dummy_value()
+
+    return types.void(fn, quat, mat), codegen
 
 
 @intrinsic

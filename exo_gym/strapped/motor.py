@@ -55,7 +55,28 @@ def motor_torque(  # noqa: PLR0913  # the operands of the torque law, as its num
     return tau - np.where(over > 0.0, spastic_gain * over * np.sign(qd), 0.0)
 
 
-def disturbance_table(
+def disturbance_table(  # noqa: PLR0913  # disturbance_table_reference's arguments
+    ts: np.ndarray,
+    freqs: np.ndarray,
+    phases: np.ndarray,
+    amps: np.ndarray,
+    tremor_amp: np.ndarray,
+    tremor_freq: float,
+    tremor_phase: float,
+) -> np.ndarray:
+    """``disturbance_table_reference`` by its numba twin (``exo_gym.compiled.clik_kernel.disturbance_table_twin``,
+    equal to round-off: tests/test_clik_table_twin.py) unless ``exo_gym.strapped.wearer.twins_problem`` gives a
+    reason, then by the reference."""
+    from exo_gym.strapped.wearer import twins_problem  # here: the wearer module imports this one
+
+    if twins_problem() is not None:
+        return disturbance_table_reference(ts, freqs, phases, amps, tremor_amp, tremor_freq, tremor_phase)
+    from exo_gym.compiled.clik_kernel import disturbance_table_twin
+
+    return disturbance_table_twin(ts, freqs, phases, amps, tremor_amp, tremor_freq, tremor_phase)
+
+
+def disturbance_table_reference(
     ts: np.ndarray,
     freqs: np.ndarray,
     phases: np.ndarray,

@@ -13,10 +13,14 @@ inverse kinematics of the exo's chain (the same ξ, damping and null-space postu
 the person intends the joint motion the exo is asked to make, in their own joints (``exo_joint_by_human``; a
 motion the exo lacks stays at its start angle). For an exo whose motions are not the person's, the person's own
 arm is inverted instead. Misaligned joint centres then put the two chains on different arcs: the cuffs fight.
+The table and its interpolation run as numba twins (``exo_gym.compiled.clik_kernel``) of ``clik_table_reference``
+and ``hermite_reference`` unless ``twins_problem()`` says why not (the same table to round-off; the CLIK's numpy
+loop was most of a reset).
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -39,6 +43,10 @@ from exo_gym.wearers.coupled import CoupledWearer
 #: Sample time (s) of the intended joint motion's inverse kinematics; the table is interpolated (cubic Hermite) to
 #: every physics substep. The intended motions are quintic moves of 1–2 s: 20 ms resolves them.
 IK_DT = 0.02
+
+TWINS_ENV = "EXO_GYM_TABLE_TWINS"
+"""The environment variable that, set to ``0``, computes the intended-motion table by the numpy references
+(``twins_problem``)."""
 
 
 def _pair(name: str, v: Any) -> tuple[float, float]:
@@ -93,7 +101,73 @@ class StrappedConfig:
         )
 
 
+def twins_problem() -> str | None:
+    """None if the intended-motion table is computed by its numba twins (``exo_gym.compiled.clik_kernel``, the
+    default), else why it falls back to the numpy references here (``clik_table_reference``,
+    ``hermite_reference``): the environment variable ``EXO_GYM_TABLE_TWINS`` set to ``0``, numba not importable, or
+    MuJoCo's C API not usable from compiled code (``clik_kernel.clik_problem``). Both give the same table to
+    round-off (``tests/test_clik_table_twin.py``)."""
+    if os.environ.get(TWINS_ENV, "1").strip().lower() in ("0", "false", "no", "off"):
+        return f"{TWINS_ENV}={os.environ[TWINS_ENV]}"
+    try:
+        from exo_gym.compiled.clik_kernel import clik_problem
+    except ImportError as exc:  # numba or llvmlite missing: the numpy references run
+        return f"the compiled kernels cannot be imported ({exc})"
+    return clik_problem()
+
+
 def clik_table(  # noqa: PLR0913  # the CLIK problem: model/data, the joints, the site and its path, start, bounds
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    qpos_ids: np.ndarray,
+    dof_ids: np.ndarray,
+    site: int,
+    traj: PoseTrajectory,
+    times: np.ndarray,
+    q0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    gains: DLSGains = CLIK_GAINS,
+) -> np.ndarray:
+    """``clik_table_reference``'s rows (len(times), k), by its numba twin ``exo_gym.compiled.clik_kernel.clik_rows``
+    (the same steps and MuJoCo's same C functions; round-off apart) unless ``twins_problem()`` says why not.
+    ``data`` is left as the reference leaves it (the joints at the last row but one, its kinematics)."""
+    if twins_problem() is not None:
+        return clik_table_reference(model, data, qpos_ids, dof_ids, site, traj, times, q0, lower, upper, gains)
+    from exo_gym.compiled.clik_kernel import clik_rows, kinematics_addresses
+    from exo_gym.compiled.mujoco_capi import data_address, model_address
+
+    pos, quat, twist, _ = sample_many(traj, times)
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    q = np.clip(np.asarray(q0, dtype=float), lower, upper)
+    out = np.empty((len(times), len(q)))
+    clik_rows(
+        kinematics_addresses(),
+        model_address(model),
+        data_address(data),
+        data.qpos,
+        data.site_xpos,
+        data.site_xmat,
+        np.asarray(qpos_ids, dtype=np.int64),
+        np.asarray(dof_ids, dtype=np.int64),
+        int(site),
+        np.ascontiguousarray(pos, dtype=float),
+        np.ascontiguousarray(quat, dtype=float),
+        np.ascontiguousarray(twist, dtype=float),
+        np.ascontiguousarray(times, dtype=float),
+        q,
+        np.ascontiguousarray(lower),
+        np.ascontiguousarray(upper),
+        float(gains.xi),
+        float(gains.damping),
+        float(gains.null_space_gain),
+        np.zeros((6, model.nv)),
+        out,
+    )
+    return out
+
+
+def clik_table_reference(  # noqa: PLR0913  # clik_table's arguments
     model: mujoco.MjModel,
     data: mujoco.MjData,
     qpos_ids: np.ndarray,
@@ -135,6 +209,21 @@ def clik_table(  # noqa: PLR0913  # the CLIK problem: model/data, the joints, th
 
 
 def hermite(t_rows: np.ndarray, q_rows: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``hermite_reference``'s (q, q̇), by its numba twin ``exo_gym.compiled.clik_kernel.hermite_into`` (the same
+    operations in the same order) unless ``twins_problem()`` says why not."""
+    if twins_problem() is not None:
+        return hermite_reference(t_rows, q_rows, t)
+    from exo_gym.compiled.clik_kernel import hermite_into
+
+    t_rows = np.ascontiguousarray(t_rows, dtype=float)
+    q_rows = np.ascontiguousarray(q_rows, dtype=float)
+    t = np.ascontiguousarray(t, dtype=float)
+    q, qd = np.empty((len(t), q_rows.shape[1])), np.empty((len(t), q_rows.shape[1]))
+    hermite_into(t_rows, q_rows, t, q, qd)
+    return q, qd
+
+
+def hermite_reference(t_rows: np.ndarray, q_rows: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(q, q̇) at the times ``t`` of the cubic Hermite spline through the rows (slopes: central differences); times
     outside the rows hold the end rows at rest."""
     h = t_rows[1] - t_rows[0]
