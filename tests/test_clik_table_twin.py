@@ -182,10 +182,10 @@ STEPS = 10
 @pytest.mark.parametrize(("m", "even"), [(8, True), (3, True), (64, True), (8, False)])
 def test_disturbance_twin_equals_the_reference(m: int, even: bool) -> None:
     """``disturbance_table_twin`` (what ``exo_gym.strapped.motor.disturbance_table`` calls) equals
-    ``disturbance_table_reference`` on the substeps' times (10 s at 1 kHz) and on uneven times. Budget: between its exact rows a
-    unit sine is rotated on at most ``DISTURBANCE_BLOCK`` − 1 times, each rotation two products and a sum (a few u
-    each, with cos ωΔt and sin ωΔt rounded), so ≤ 4 · block · u of each of the m sines, of the table's bound
-    Σ amplitudes; uneven times take every sine exactly (block 1)."""
+    ``disturbance_table_reference`` on the substeps' times (10 s at 1 kHz) and on uneven times. Budget: between
+    its exact rows a unit sine is rotated on at most ``DISTURBANCE_BLOCK`` − 1 times, each rotation two products
+    and a sum (a few u each, with cos ωΔt and sin ωΔt rounded), so ≤ 4 · block · u of each of the m sines, of the
+    table's bound Σ amplitudes; uneven times take every sine exactly (block 1)."""
     rng = np.random.default_rng(20 + m)
     ts = np.arange(10_002) * 1e-3 if even else np.sort(rng.uniform(0.0, 10.0, 2000))
     freqs, phases = rng.uniform(1.0, 5.0, (7, m)), rng.uniform(0.0, 2 * np.pi, (7, m))
