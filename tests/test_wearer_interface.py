@@ -149,8 +149,12 @@ def test_the_strapped_and_the_muscled_wearer_share_their_draws_couplings_and_sum
 
     for cls in (StrappedWearer, MyoArmWearer):
         assert issubclass(cls, CoupledWearer)
-        for shared in ("reset", "draw_person", "couple", "substep", "summary"):
+        # the muscled wearer's substep is CoupledWearer.substep's compiled twin (use_kernels; its Python reference is
+        # the shared one, and tests/test_static_opt_twin.py holds the two equal over whole episodes)
+        shared_here = ("reset", "draw_person", "couple", "summary") + (("substep",) if cls is StrappedWearer else ())
+        for shared in shared_here:
             assert shared not in vars(cls), f"{cls.__name__} redefines {shared}"
+    assert MyoArmWearer.substep.__doc__ and "CoupledWearer.substep" in MyoArmWearer.substep.__doc__
     assert "mode" not in vars(MyoArmWearer) and not hasattr(MyoArmWearer, "mode")  # no pretending to be strapped
 
 

@@ -336,7 +336,10 @@ def bench_training(ppo_steps: int = 4096, sac_steps: int = 600, python_path: boo
 
 def bench_myoarm(steps: int = 40, repeats: int = 3) -> dict:
     """ExoArmResidual-v1 with the muscled wearer (MyoSuite's arm; Python path only) beside the torque-driven strapped
-    wearer on the Python path and compiled, interleaved in this process; empty (with a note) without myo-sim."""
+    wearer on the Python path and compiled, beside its physics floor (``myoarm_floor_us``: ``frame_skip`` = 10 bare
+    ``mj_step`` of the composed muscled model, ``PhysicsFloor``; the median over the repeats of the mean per block)
+    and beside Pusher-v5, all interleaved in this process (``_steps_us``): ``myoarm_over_floor`` (issue 31's target
+    ≤ 3) and ``myoarm_over_pusher``. Empty (with a note) without myo-sim."""
     from exo_gym.myoarm.compose import myo_sim_problem
 
     if problem := myo_sim_problem():
@@ -346,14 +349,55 @@ def bench_myoarm(steps: int = 40, repeats: int = 3) -> dict:
 
     import exo_gym  # noqa: F401
 
+    class PhysicsFloor:
+        """The env's physics floor, timed like an env by ``_steps_us``: each ``step`` is ``frame_skip`` bare
+        ``mj_step`` calls of the env's own model on a data of its own (no controller, no wearer), from the state the
+        env was in at the floor's last ``reset`` (every ``episode`` steps it reports truncation and ``_steps_us``
+        resets it outside the timed blocks: the floor follows the states the env steps through)."""
+
+        def __init__(self, env: Any, episode: int = 10) -> None:
+            self.env = env.unwrapped
+            self.action_space = env.action_space
+            self.episode = episode
+            self.model = self.env.model
+            self.data = mujoco.MjData(self.model)
+            self.frame_skip = int(self.env.frame_skip)
+            self.count = 0
+
+        def reset(self, seed: int | None = None) -> None:
+            src, d = self.env.data, self.data
+            d.qpos[:], d.qvel[:], d.act[:], d.ctrl[:] = src.qpos, src.qvel, src.act, src.ctrl
+            d.time = src.time
+            mujoco.mj_forward(self.model, d)
+            self.count = 0
+
+        def step(self, action: np.ndarray) -> tuple[None, float, bool, bool, dict]:
+            m, d, step = self.model, self.data, mujoco.mj_step
+            for _ in range(self.frame_skip):
+                step(m, d)
+            self.count += 1
+            return None, 0.0, False, self.count >= self.episode, {}
+
+        def close(self) -> None:
+            return None
+
+    myoarm = gym.make("ExoArmResidual-v1", human_options={"wearer": "myoarm"})
+    floor = PhysicsFloor(myoarm)
     envs = {
-        "myoarm": gym.make("ExoArmResidual-v1", human_options={"wearer": "myoarm"}),
+        "myoarm": myoarm,
+        "myoarm_floor": floor,  # after the env: its first reset copies the env's reset state
         "strapped_python": gym.make("ExoArmResidual-v1", compiled=False),
         "strapped_compiled": gym.make("ExoArmResidual-v1"),
+        "pusher": gym.make("Pusher-v5"),
     }
     us = _steps_us(envs, steps, repeats)
     return {
         "myoarm_step_us": us["myoarm"],
+        "myoarm_floor_us": us["myoarm_floor"],
+        "myoarm_mj_step_us": us["myoarm_floor"] / floor.frame_skip,
+        "myoarm_over_floor": us["myoarm"] / us["myoarm_floor"],
+        "myoarm_pusher_step_us": us["pusher"],
+        "myoarm_over_pusher": us["myoarm"] / us["pusher"],
         "strapped_python_step_us": us["strapped_python"],
         "strapped_compiled_step_us": us["strapped_compiled"],
         "myoarm_over_strapped_python": us["myoarm"] / us["strapped_python"],
@@ -518,6 +562,16 @@ def from_args(args: argparse.Namespace, parser: argparse.ArgumentParser, extensi
         "pusher_dummy1_steps_per_s": "Pusher-v5 DummyVecEnv(1) [steps/s]",
         "pusher_subproc2_steps_per_s": "Pusher-v5 SubprocVecEnv(2) [steps/s]",
         "pusher_subproc2_speedup": "  speed-up on 2 processes",
+        "myoarm_step_us": "ExoArmResidual-v1 step, the muscled wearer [µs]",
+        "myoarm_floor_us": "  its physics floor, 10 × mj_step [µs]",
+        "myoarm_mj_step_us": "  mj_step of its composed model [µs]",
+        "myoarm_over_floor": "  ÷ its physics floor (target ≤ 3)",
+        "myoarm_pusher_step_us": "  Pusher-v5 step, in the same blocks [µs]",
+        "myoarm_over_pusher": "  ÷ Pusher-v5 step",
+        "strapped_python_step_us": "ExoArmResidual-v1 step, strapped wearer, Python path [µs]",
+        "strapped_compiled_step_us": "ExoArmResidual-v1 step, strapped wearer, compiled [µs]",
+        "myoarm_over_strapped_python": "  muscled ÷ strapped, Python path",
+        "myoarm_over_strapped_compiled": "  muscled ÷ strapped, compiled",
     }
     width = max((len(label) for key, label in labels.items() if res.get(key) is not None), default=0)
     for key, label in labels.items():

@@ -19,6 +19,10 @@ saturates cleanly at a = 1 and the residual b − A a is reported. ``solve_activ
 method (every iteration one k × k solve, k = 7 coordinates, by the Woodbury identity; warm-started from the previous
 step), with ``solve_activations_reference`` (scipy's bounded least squares on the stacked system) as
 its fallback and its reference in the tests.
+
+These are the Python references; the wearer runs their numba twins (``exo_gym.myoarm.static_opt_kernel``: the same
+active-set method, MuJoCo's muscle curves, the moments from the sparse ``actuator_moment``), which
+tests/test_static_opt_twin.py holds to them.
 """
 
 from __future__ import annotations

@@ -17,15 +17,24 @@ every coupling at rest (``myo_ik``): the person intends the motion the exo is as
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
-from typing import Any
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import mujoco
 import numpy as np
 
 from controllers.dls import IK_DAMPING, dls_step
 from exo_gym.myoarm.compose import MyoChain
-from exo_gym.myoarm.static_opt import Activations, moment_matrix, muscle_gain_bias, solve_activations
+from exo_gym.myoarm.static_opt import (
+    MAX_ITERATIONS,
+    PENALTY,
+    Activations,
+    moment_matrix,
+    muscle_gain_bias,
+    solve_activations,
+)
 from exo_gym.strapped.coupling import rotation_log
 from exo_gym.strapped.motor import MotorParams
 from exo_gym.strapped.params import StrappedParams
@@ -33,6 +42,9 @@ from exo_gym.strapped.strap_in import place_human_sites
 from exo_gym.strapped.wearer import StrappedConfig, clik_table, hermite
 from exo_gym.wearers.base import CAP_FRACTION
 from exo_gym.wearers.coupled import CoupledWearer
+
+if TYPE_CHECKING:
+    from exo_gym.stepping import SubstepRecord
 
 #: The exo-order motor vectors (``STIFFNESS_BASE``, tremor, noise, spastic gains: shoulder flexion, abduction,
 #: rotation, elbow, pronation, wrist flexion, deviation) in the coordinates' order: the plane of elevation takes
@@ -63,6 +75,14 @@ MYOARM_PYTHON_PATH = (
     "the myoarm wearer (muscles, static optimisation each step) runs on the Python path; the compiled loop has no "
     "twin of it"
 )
+
+
+@functools.cache
+def _kernels() -> ModuleType:
+    """``exo_gym.myoarm.static_opt_kernel``, imported on first use (it imports numba; ``import exo_gym`` does not)."""
+    from exo_gym.myoarm import static_opt_kernel
+
+    return static_opt_kernel
 
 
 def myoarm_config(options: Mapping[str, Any] | None) -> StrappedConfig:
@@ -130,10 +150,17 @@ class MyoArmWearer(CoupledWearer):
     """MyoSuite's arm strapped into the exo (see the module docstring; ``wearer="myoarm"``): ``reset`` draws and
     straps them in, ``drive(k, data)`` sets the muscles' excitations at substep k (a new static optimisation every
     ``plan_every`` substeps), ``couple`` applies the couplings. ``activation`` is the muscles' activation (MuJoCo's
-    ``act``), ``last`` the last static optimisation (its activations and torque residual)."""
+    ``act``), ``last`` the last static optimisation (its activations and torque residual).
+
+    ``use_kernels`` (default True): the static optimisation and the couplings by their numba twins
+    (``exo_gym.myoarm.static_opt_kernel``: one compiled call per step for the moments, the muscles' gain and bias
+    and the active-set solver, one per substep for the couplings' wrenches, ``mj_applyFT`` and the step's
+    records); False: the Python references (``static_opt``, ``CoupledWearer.substep``), which the tests hold the
+    twins to. Without MuJoCo's C API (``exo_gym.compiled.mujoco_capi.capi_problem``) the couplings run in Python."""
 
     name = "myoarm"
     python_only_reason = MYOARM_PYTHON_PATH
+    use_kernels = True
 
     def configure(self, options: Mapping[str, Any]) -> StrappedConfig:
         return myoarm_config(options)
@@ -161,6 +188,24 @@ class MyoArmWearer(CoupledWearer):
         self.last = Activations(np.zeros(len(chain.muscles)), np.zeros(7), 0, True)
         self.tau_desired = np.zeros(7)
         self.strap_gap = 0.0
+        self._kernel_tables(m)
+
+    def _kernel_tables(self, m: mujoco.MjModel) -> None:
+        """The compiled twins' index tables (``use_kernels``): the muscles, every dof's position among the
+        person's (−1: the exo's), the couplings' sites and bodies (exo site, person's site, their bodies), their
+        rest poses (coincident), and ``mj_applyFT``'s address (None: MuJoCo's C API is not usable here)."""
+        kernels = _kernels()
+        ch, idx = self.chain, self.index
+        self._muscles = np.ascontiguousarray(ch.muscles, dtype=np.int64)
+        self._dof_pos = np.full(m.nv, -1, dtype=np.int64)
+        self._dof_pos[ch.dofs] = np.arange(len(ch.dofs))
+        cols = (idx.exo_sites, idx.human_sites, idx.exo_site_bodies, idx.human_site_bodies)
+        self._cids = np.ascontiguousarray(np.column_stack(cols), dtype=np.int64)
+        nc = len(idx.couplings)
+        self._prest = np.zeros((nc, 3))
+        self._Rrest = np.tile(np.eye(3).reshape(9), (nc, 1))
+        self._apply_ft = None if kernels.capi_problem() else kernels.function_addresses()[2]
+        self._jac = np.zeros((3, m.nv))
 
     @property
     def n_muscles(self) -> int:
@@ -277,11 +322,12 @@ class MyoArmWearer(CoupledWearer):
         return hermite(rows + delay, q_rows, t)
 
     # -- every substep ---------------------------------------------------------------------------------------
-    def desired_torque(self, k: int, data: mujoco.MjData) -> np.ndarray:
+    def desired_torque(self, k: int, data: mujoco.MjData, T: np.ndarray | None = None) -> np.ndarray:
         """The person's wanted torque on their coordinates at substep k (before the muscles): the impedance toward
         the intended motion (the plane of elevation's stiffness × sin² of the elevation: the swing it measures
         shrinks with the elevation to nothing for the hanging arm), tremor and noise, the stretch-velocity
-        resistance of a spastic arm, and the share σ of their arm's weight."""
+        resistance of a spastic arm, and the share σ of their arm's weight. ``T``: the chain's map at the current
+        coordinates (``MyoChain.map_matrix``), if the caller has it."""
         idx, m = self.index, self.model
         q = data.qpos[idx.human_qpos]
         qd = data.qvel[idx.human_dof]
@@ -293,11 +339,13 @@ class MyoArmWearer(CoupledWearer):
         tau -= np.where(over > 0.0, self.spastic_gain * over * np.sign(qd), 0.0)
         sigma = self.motor.gravity_support
         if sigma > 0.0:
-            jac = np.zeros((3, m.nv))
+            jac = self._jac
             mujoco.mj_jacSubtreeCom(m, data, jac, self._moving_root)
             weight = m.body_subtreemass[self._moving_root] * m.opt.gravity
+            if T is None:
+                T = self.chain.map_matrix(q)
             # the generalized gravity force is Jᵀ(M g); holding it takes its negative
-            tau -= sigma * (self.chain.map_matrix(q).T @ (jac[:, self.chain.dofs].T @ weight))
+            tau -= sigma * (T.T @ (jac[:, self.chain.dofs].T @ weight))
         return tau
 
     def drive(self, k: int, data: mujoco.MjData) -> None:
@@ -307,18 +355,92 @@ class MyoArmWearer(CoupledWearer):
         its weight); a relaxed arm has no excitation at all."""
         if k % self.plan_every:
             return
-        ch, m = self.chain, self.model
+        ch = self.chain
         if self.config.intent == "relaxed":
             data.ctrl[ch.muscles] = 0.0
             return
-        tau = self.desired_torque(k, data)
-        q7 = data.qpos[self.index.human_qpos]
-        R = self.chain.map_matrix(q7).T @ moment_matrix(m, data, ch.muscles, ch.dofs).T  # (7, m)
-        gain, bias = muscle_gain_bias(m, data, ch.muscles)
-        b = tau - R @ bias if self.intent_model is not None else tau
-        self.last = solve_activations(R * gain, b, start=self.last.a)
+        T = ch.map_matrix(data.qpos[self.index.human_qpos])
+        tau = self.desired_torque(k, data, T)
+        if self.use_kernels:
+            self.last = self._static_optimisation_compiled(data, T, tau)
+        else:
+            self.last = self._static_optimisation(data, T, tau)
         self.tau_desired = tau
         data.ctrl[ch.muscles] = self.last.a
+
+    def _static_optimisation(self, data: mujoco.MjData, T: np.ndarray, tau: np.ndarray) -> Activations:
+        """The activations of the torque ``tau`` (7,) at the current state, warm-started at the last ones (the
+        Python reference: ``moment_matrix``, ``muscle_gain_bias``, ``solve_activations``); T the chain's map."""
+        ch, m = self.chain, self.model
+        R = T.T @ moment_matrix(m, data, ch.muscles, ch.dofs).T  # (7, m)
+        gain, bias = muscle_gain_bias(m, data, ch.muscles)
+        b = tau - R @ bias if self.intent_model is not None else tau
+        return solve_activations(R * gain, b, start=self.last.a)
+
+    def _static_optimisation_compiled(self, data: mujoco.MjData, T: np.ndarray, tau: np.ndarray) -> Activations:
+        """``_static_optimisation`` by its numba twin (``static_opt_kernel.static_optimisation_into``, one call);
+        if the active-set method has not converged in ``MAX_ITERATIONS``, the Python reference answers (and
+        with it, if it does not converge either, scipy's reference solver)."""
+        m = self.model
+        a, residual = np.empty(len(self._muscles)), np.empty(7)
+        it, ok = _kernels().static_optimisation_into(
+            data.actuator_length,
+            data.actuator_velocity,
+            m.actuator_lengthrange,
+            m.actuator_acc0,
+            m.actuator_gainprm,
+            m.actuator_biasprm,
+            data.actuator_moment,
+            data.moment_rownnz,
+            data.moment_rowadr,
+            data.moment_colind,
+            self._muscles,
+            self._dof_pos,
+            T,
+            tau,
+            self.intent_model is not None,
+            PENALTY,
+            self.last.a,
+            MAX_ITERATIONS,
+            a,
+            residual,
+        )
+        if not ok:
+            return self._static_optimisation(data, T, tau)
+        return Activations(a=a, residual=residual, iterations=int(it), converged=True)
+
+    def substep(self, k: int, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray, rec: SubstepRecord) -> np.ndarray:
+        """``CoupledWearer.substep`` (the muscles' excitations, the couplings into ``qfrc_applied``, the records)
+        with the couplings by their numba twin (``static_opt_kernel.apply_couplings_into``: one call) where
+        ``use_kernels`` and MuJoCo's C API allow, else the Python reference."""
+        if not self.use_kernels or self._apply_ft is None:
+            return super().substep(k, data, pos, quat, rec)
+        self.drive(k, data)
+        m, kernels = self.model, _kernels()
+        w = np.empty((len(self._cids), 6))
+        kernels.apply_couplings_into(
+            self._apply_ft,
+            kernels.model_address(m),
+            kernels.data_address(data),
+            data.qfrc_applied,
+            data.cvel,
+            data.subtree_com,
+            m.body_rootid,
+            m.site_bodyid,
+            data.site_xpos,
+            data.site_xmat,
+            self._cids,
+            self.K,
+            self.D,
+            self._prest,
+            self._Rrest,
+            w,
+            rec.interaction_sq,
+            rec.interaction_peak,
+        )
+        rec.interaction = w
+        rec.interaction_substeps += 1
+        return w[self.handle_coupling].copy()
 
     def joint_torque(self, data: mujoco.MjData) -> np.ndarray:
         return self.coordinate_torque(data)
