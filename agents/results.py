@@ -24,6 +24,8 @@ SECTIONS = (
     "fronts",
     "wearable",
     "calibration_v2",
+    "fronts_v2",
+    "wearable_v2",
     "delay_margin_v2",
     "headline_v1",
     "residual_tuning",
@@ -63,6 +65,15 @@ FRONT_FAMILIES = FAMILIES
 """The families of the wearer's benchmark: every family of ``search_spaces.FAMILIES`` (one fronts report each, one
 SQLite storage each)."""
 
+
+def front_families(folder: Path) -> tuple[str, ...]:
+    """The families of ``FRONT_FAMILIES`` whose fronts report (``FAMILY.json``) is in ``folder``, in that order:
+    the recipe regenerates the committed fronts, not a family added to the registry since (every family when the
+    folder holds none, as in a fresh ``results/``)."""
+    present = tuple(f for f in FRONT_FAMILIES if (folder / f"{f}.json").is_file())
+    return present or FRONT_FAMILIES
+
+
 HEADLINE_SEEDS = ("0", "1", "2", "3", "4")
 """The residual agents' training seeds of the wearer's headline."""
 
@@ -99,6 +110,25 @@ RESIDUAL_WORKERS = (("0", "16"), ("1", "16"))
 FRONTS_SETTINGS = ("--seeds", "0", "1", "2", "--trials", "100", "--episodes", "3", "--duration", "10")
 """The budget of every family's search in results/fronts/: 3 sampler seeds × 100 trials × 3 tuning episodes."""
 
+FRONTS_V2_SETTINGS = (
+    "--env",
+    "ExoArm-v2",
+    "--seeds",
+    "0",
+    "1",
+    "2",
+    "3",
+    "4",
+    "--trials",
+    "100",
+    "--episodes",
+    "3",
+    "--duration",
+    "10",
+)
+"""The budget of every family's search on the exo as it is built (results/fronts_v2/): 5 sampler seeds × 100 trials
+× 3 tuning episodes of 10 s (about 30 min per family here)."""
+
 
 def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
     """Section → the ``exo-gym`` command lines (subcommand first) that write its JSON into ``results``."""
@@ -122,7 +152,8 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
         "--tuned",
         f"{results}/wearable/points",
     ]
-    points = sorted(f"{results}/wearable/points/{f}.json" for f in FRONT_FAMILIES)  # the order of points/*.json
+    v1_families, v2_families = front_families(Path(results, "fronts")), front_families(Path(results, "fronts_v2"))
+    points_v2 = sorted(f"{results}/wearable_v2/points/{f}.json" for f in v2_families)  # as points/*.json
     steps = {
         "baseline_v1": [["evaluate", "--env", "ExoArm-v1", "--out", f"{results}/baseline_v1", "--no-progress"]],
         "calibration_v2": [
@@ -144,7 +175,35 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 f"{results}/calibration_v2",
             ]
         ],
-        "delay_margin_v2": [["delay-margin", "--points", *points, "--out", f"{results}/delay_margin_v2/results.json"]],
+        "fronts_v2": [
+            [
+                "fronts",
+                "--family",
+                family,
+                *FRONTS_V2_SETTINGS,
+                "--storage",
+                f"{storage.rsplit('/', 1)[0]}/fronts_v2-{family}.db",
+                "--out",
+                f"{results}/fronts_v2",
+                "--no-progress",
+            ]
+            for family in v2_families
+        ],
+        "wearable_v2": [
+            [
+                "wearable",
+                "--fronts",
+                f"{results}/fronts_v2",
+                "--episodes",
+                "30",
+                "--out",
+                f"{results}/wearable_v2",
+                "--no-progress",
+            ]
+        ],
+        "delay_margin_v2": [
+            ["delay-margin", "--points", *points_v2, "--fresh", "--out", f"{results}/delay_margin_v2/results.json"]
+        ],
         "soak_v1": [
             [
                 "soak",
@@ -200,7 +259,7 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 f"{results}/fronts",
                 "--no-progress",
             ]
-            for family in FRONT_FAMILIES
+            for family in v1_families
         ],
         "wearable": [
             [

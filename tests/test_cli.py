@@ -349,6 +349,44 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     (wear,) = [_parse(x) for x in steps["wearable"]]
     cfg = json.loads((res / "wearable" / "results.json").read_text())["held_out_config"]
     assert cfg == {"episodes": wear.episodes, "first_seed": wear.seed, "duration_s": wear.duration}
+    v2_families = []
+    for line in steps["fronts_v2"]:  # one command per committed v2 fronts report, with its settings
+        args = _parse(line)
+        (family,) = args.family
+        v2_families.append(family)
+        rep = json.loads((res / "fronts_v2" / f"{family}.json").read_text())
+        assert (rep["family"], rep["env"], rep["seeds"], rep["trials_per_seed"], rep["max_saturation"]) == (
+            family,
+            args.env,
+            args.seeds,
+            args.trials,
+            args.max_saturation,
+        )
+        assert rep["tuning_episodes"] == {
+            "first_seed": args.tuning_seed,
+            "episodes": args.episodes,
+            "duration_s": args.duration,
+        }
+        assert all(st["study"] == f"{args.prefix}-v2-{family}-s{s}" for s, st in rep["studies"].items())
+    assert sorted(v2_families) == sorted(p.stem for p in (res / "fronts_v2").glob("*.json"))
+    assert len(rep["seeds"]) >= 5 and rep["trials_per_seed"] >= 100  # issue 28: ≥ 5 sampler seeds × 100 trials
+    (wear2,) = [_parse(x) for x in steps["wearable_v2"]]
+    saved = json.loads((res / "wearable_v2" / "results.json").read_text())
+    assert str(Path(wear2.fronts)) == "results/fronts_v2" and saved["env"] == "ExoArm-v2"
+    assert saved["held_out_config"] == {
+        "episodes": wear2.episodes,
+        "first_seed": wear2.seed,
+        "duration_s": wear2.duration,
+    }
+    assert set(saved["tuning"]) == set(v2_families) and not wear2.no_delay_margin
+    mcfg = saved["delay_margin"]["config"]
+    assert (mcfg["max_delay"], mcfg["episodes"], mcfg["duration_s"]) == (
+        wear2.max_delay,
+        wear2.margin_episodes,
+        wear2.margin_duration,
+    )
+    assert {Path(f).stem for f in dm.points} == {p.stem for p in (res / "wearable_v2" / "points").glob("*.json")}
+    assert all(Path(f).parent == Path("results/wearable_v2/points") for f in dm.points) and dm.fresh
     (effort,) = [_parse(x) for x in steps["myoarm"]]
     cfg = json.loads((res / "myoarm" / "results.json").read_text())["config"]
     assert (effort.episodes, effort.duration, effort.seed) == (cfg["episodes"], cfg["duration"], cfg["seed"])
@@ -422,15 +460,19 @@ def test_the_console_table_fits_120_columns_and_wide_shows_every_column(capsys) 
     the README's and the wearer's with wide (``exo-gym evaluate --wide``)."""
     from exo_gym.experiments.reporting import CONSOLE_WIDTH, controller_columns, print_table
 
-    for saved in ("baseline", "baseline_v1"):  # the payload wearer's table and the strapped one's (more columns)
-        results = json.loads((ROOT / "results" / saved / "results.json").read_text())
+    margin = {"delay_margin_steps": 0, "max_delay": 8, "limit_cycle_at_nominal": True, "nominal_delay_steps": 1}
+    for saved in ("baseline", "baseline_v1", "v2"):  # the payload wearer's, the strapped one's, with margins (v2)
+        results = json.loads((ROOT / "results" / saved.replace("v2", "baseline_v1") / "results.json").read_text())
         results.pop("config")
+        if saved == "v2":  # the longest margin cell in every row (exo-gym evaluate --env ExoArm-v2 adds the column)
+            results = {name: {**r, "delay_margin": margin} for name, r in results.items()}
         print_table(results, title="Pose tracking")
         narrow = capsys.readouterr().out.splitlines()
         assert CONSOLE_WIDTH == 120 and max(map(len, narrow)) <= 120
         assert all(any(f" {name} " in line for line in narrow) for name in results)
         rows = [line for line in narrow if line[:1] in "┏┃┡│└"]
         assert rows and all(line[-1] in "┓┃┩│┘" for line in rows), saved  # no column cut at the right edge
+        assert (saved == "v2") == all(" 0 (lc) │" in line for line in narrow if line.startswith("│")), saved
     print_table(results, title="Pose tracking", wide=True)
     wide = capsys.readouterr().out
     assert all(header.split()[0] in wide for header, _ in controller_columns(results))

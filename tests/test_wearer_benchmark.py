@@ -186,3 +186,64 @@ def test_fronts_then_wearable_end_to_end(tmp_path) -> None:
     assert len(rows["default"]["per_episode"]) == 2 and rows["default"]["seeds"] == [0, 1]
     points = json.loads((tmp_path / "w" / "points" / "vdc-nal.json").read_text())["wearable_point"]
     assert points["controller"] == "vdc-nal" and points["params"] in [r["params"] for r in rows.values()]
+
+
+def test_wearable_on_v2_measures_every_points_delay_margin(tmp_path) -> None:
+    """On fronts of ExoArm-v2, exo-gym wearable gives every seed's point and every default its delay margin on the
+    same env with the delay-margin function (the same value as calling it), stores it beside the point, and shows it
+    in its table; on fronts of an env without drives there is none to measure."""
+    from exo_gym.experiments.delay_margin import delay_margin, margin_text
+    from exo_gym.experiments.readme_tables import wearable_section
+
+    storage = f"sqlite:///{tmp_path}/o.db"
+    argv = ["--seeds", "0", "1", "--trials", "2", "--episodes", "1", "--duration", "0.3", "--storage", storage]
+    out = str(tmp_path / "fronts")
+    invoke("fronts", ["--family", "pd-gravity", "--env", "ExoArm-v2", *argv, "--out", out, "--no-progress"])
+    budget = ["--force-budget", "1000"]  # no vdc-nal report: every feasible trial within the budget
+    short = ["--episodes", "1", "--duration", "0.3", "--max-delay", "2", "--margin-episodes", "1"]
+    res = invoke(
+        "wearable", ["--fronts", out, *budget, *short, "--margin-duration", "0.3", "--out", str(tmp_path / "w")]
+    )
+    margins = res["delay_margin"]
+    assert margins["config"]["env"] == "ExoArm-v2" and margins["config"]["max_delay"] == 2
+    rows = margins["rows"]["pd-gravity"]
+    chosen = res["selection"]["pd-gravity"]["wearable"]
+    assert set(rows) == {"default", *(f"seed{s}" for s in chosen)} and chosen
+    for s, p in chosen.items():
+        kwargs = spaces.controller_kwargs("pd-gravity", p["params"], 7)
+        ref = delay_margin("pd-gravity", kwargs, max_delay=2, episodes=1, duration=0.3, env_id="ExoArm-v2")
+        ref.pop("controller_kwargs")
+        assert rows[f"seed{s}"] == ref
+    point = json.loads((tmp_path / "w" / "points" / "pd-gravity.json").read_text())["wearable_point"]
+    own = rows[f"seed{point['sampler_seed']}"]
+    assert (point["delay_margin_ms"], point["limit_cycle_at_nominal"]) == (
+        own["delay_margin_ms"],
+        own["limit_cycle_at_nominal"],
+    )
+    table = wearable_section(json.loads((tmp_path / "w" / "results.json").read_text()), "w", tmp_path)
+    head = next(line for line in table if line.startswith("| family (parameters"))
+    assert head.endswith("| delay margin (ms) | limit cycle at the nominal delay |")
+    (row,) = [line for line in table if line.startswith("| pd-gravity (")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[-2] == "; ".join(margin_text(rows[f"seed{s}"]).split(" (")[0] for s in chosen)
+    seeds = [line for line in table if line.startswith("| pd-gravity | seed ")]
+    assert [line.split("|")[-2].strip() for line in seeds] == [margin_text(rows[f"seed{s}"]) for s in chosen]
+    v1 = str(tmp_path / "fronts_v1")
+    invoke("fronts", ["--family", "pd-gravity", *argv, "--trials", "1", "--prefix", "v1", "--out", v1, "--no-progress"])
+    res = invoke("wearable", ["--fronts", v1, *budget, *short, "--out", str(tmp_path / "w1")])
+    assert "has no drives" in res["delay_margin"]["skipped"]
+    table = wearable_section(json.loads((tmp_path / "w1" / "results.json").read_text()), "w1", tmp_path)
+    assert not any("delay margin" in line for line in table if line.startswith("| family"))
+
+
+def test_the_wearable_table_names_the_seeds_whose_point_limit_cycles() -> None:
+    """A family's delay-margin cells: each seed's margin in the seeds' order, and the seeds whose point fails at the
+    nominal delay."""
+    from exo_gym.experiments.readme_tables import _margin_cells
+
+    def m(steps: int, cycles: bool) -> dict:
+        return {"delay_margin_steps": steps, "max_delay": 8, "limit_cycle_at_nominal": cycles, "nominal_delay_steps": 1}
+
+    rows = {"default": m(8, False), "seed0": m(1, False), "seed2": m(0, True), "seed3": m(8, False)}
+    assert _margin_cells(rows) == ("1; 0; ≥ 8", "seeds 2")
+    assert _margin_cells({"seed1": m(2, False)}) == ("2", "none")

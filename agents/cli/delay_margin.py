@@ -31,6 +31,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "(None: one controller, printed)",
     )
     p.add_argument(
+        "--fresh",
+        action="store_true",
+        help="with --points: measure every row again (without it, the rows already in --out are kept: a run that "
+        "stopped resumes)",
+    )
+    p.add_argument(
         "--out",
         default="results/delay_margin_v2/results.json",
         help="with --points: the results file (default: results/delay_margin_v2/results.json)",

@@ -71,11 +71,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "results.json holds them all)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    p.add_argument(
+    margin = p.add_mutually_exclusive_group()
+    margin.add_argument(
         "--delay-margin",
         action="store_true",
-        help="add each controller's delay margin on ExoArm-v2 (exo_gym.experiments.delay_margin; about a minute "
-        "per controller)",
+        help="each controller's delay margin on an env without drives too (measured on ExoArm-v2; on ExoArm-v2 "
+        "it is on by default: exo_gym.experiments.delay_margin, 2 episodes of 5 s per delay, 0…8 periods)",
+    )
+    margin.add_argument(
+        "--no-delay-margin", action="store_true", help="no delay-margin column on ExoArm-v2 (the env with drives)"
     )
     p.add_argument(
         "--plot-controllers",
@@ -116,6 +120,8 @@ def run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> dict[str, 
     from exo_gym.experiments.evaluation import run as evaluate
 
     check_evaluating(parser, args, "baseline")
+    if args.delay_margin and args.xml_file is not None:
+        parser.error("--delay-margin measures the bundled arm on ExoArm-v2: not with --xml-file")
     options.check_video_dir(parser, args.video)
     if args.xml_file is not None:
         from exo_gym.experiments.rollout import make_env

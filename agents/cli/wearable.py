@@ -9,12 +9,13 @@ import argparse
 from typing import Any
 
 from agents.cli import options
+from exo_gym.experiments import delay_margin as dm
 
 DESCRIPTION = (
     "The wearer's benchmark, part 2: from the fronts reports (exo-gym fronts), each family's Pareto "
     "front and wearable point (the best tracking within the paper's gains' interaction force, saturation and "
     "stability constraints met), every sampler seed's point on the held-out episodes, IQM with 95 % intervals "
-    "over seeds and episodes, and the plots."
+    "over seeds and episodes, each point's delay margin on an env with drives, and the plots."
 )
 
 
@@ -25,7 +26,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     options.seed(p, "first held-out seed", default=0)
     options.duration(p, 10.0, "episode duration (simulated s)")
     p.add_argument("--force-budget", type=float, default=None, help="N (None: the paper's gains' tuning force)")
-    p.add_argument("--no-eval", action="store_true", help="only the fronts and points, no held-out episodes")
+    p.add_argument(
+        "--no-eval", action="store_true", help="only the fronts and points: no held-out episodes, no delay margins"
+    )
+    p.add_argument(
+        "--no-delay-margin",
+        action="store_true",
+        help="skip the delay margins (on an env with drives, ExoArm-v2: every point's and default's, "
+        "exo_gym.experiments.delay_margin)",
+    )
+    p.add_argument("--max-delay", type=int, default=dm.MAX_DELAY, help="the largest delay a margin tries (periods)")
+    p.add_argument("--margin-episodes", type=int, default=dm.EPISODES, help="a margin's episodes per delay")
+    p.add_argument("--margin-duration", type=float, default=dm.DURATION_S, help="a margin's episode duration (s)")
     options.out(p, "wearable", "results.json, pareto.png, best_so_far.png")
     options.no_progress(p, "no progress bars")
 

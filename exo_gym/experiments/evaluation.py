@@ -8,6 +8,10 @@ is zero, so an RL agent evaluated with ``evaluate_policy`` on the same seeds is 
     results = evaluate_controllers(["vdc-nal", "pd-gravity"], episodes=6, seed=0)
     print_table(results)
 
+On an env with drives (``ExoArm-v2``) each controller's delay margin at its default gains joins the table and its
+summary (``add_delay_margins``: ``exo_gym.experiments.delay_margin.delay_margin``, 2 episodes of 5 s per delay, on
+the margin's own seeds; about 20 s for every controller here); the ideal exo's envs (v0, v1) have none.
+
 A trained agent comes in as a policy object (``agents.load_agent`` builds one): this module imports nothing of
 ``agents``. ``scripts/evaluate_baseline.py`` (console script ``exo-gym-evaluate``) is the command.
 """
@@ -193,6 +197,35 @@ def evaluate_policy(
     return {**summarize(logs), **agent.info}
 
 
+def margin_env_of(args: argparse.Namespace) -> str | None:
+    """The env on which ``exo-gym evaluate`` measures the controllers' delay margins, None for none: by default the
+    evaluated env when it has drives (ExoArm-v2) and the bundled arm; ``--delay-margin`` on an env without drives
+    measures them on ``delay_margin.MARGIN_ENV``; ``--no-delay-margin`` never."""
+    from exo_gym.experiments import delay_margin as dm
+
+    env = getattr(args, "env", "ExoArm-v1")
+    if getattr(args, "no_delay_margin", False):
+        return None
+    if dm.has_drives(env) and getattr(args, "xml_file", None) is None:
+        return env
+    return dm.MARGIN_ENV if getattr(args, "delay_margin", False) else None
+
+
+def add_delay_margins(args: argparse.Namespace, results: dict[str, dict[str, Any]]) -> str | None:
+    """Each classical controller's delay margin at its default gains (``delay_margin.delay_margin``, its default
+    budget) into its summary (``delay_margin``, ``delay_margin_ms``) on ``margin_env_of(args)``; returns that env."""
+    env = margin_env_of(args)
+    if env is None:
+        return None
+    from exo_gym.experiments.delay_margin import delay_margin
+
+    for name in args.controllers:
+        m = delay_margin(name, env_id=env)
+        results[name]["delay_margin_ms"] = m["delay_margin_ms"]
+        results[name]["delay_margin"] = m
+    return env
+
+
 def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]:
     """The evaluation for parsed ``build_parser()`` arguments; writes into ``resolve_out(args.out, "baseline")``."""
     if wearer_of(getattr(args, "env", "ExoArm-v1")) == "strapped" and args.human != "intent":
@@ -227,13 +260,7 @@ def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]
             episode_duration=args.duration,
             logs_out=logs[label],
         )
-    if getattr(args, "delay_margin", False):
-        from exo_gym.experiments.delay_margin import delay_margin
-
-        for name in args.controllers:
-            m = delay_margin(name)
-            results[name]["delay_margin_ms"] = m["delay_margin_ms"]
-            results[name]["delay_margin"] = m
+    margin_env = add_delay_margins(args, results)
     wall = time.perf_counter() - t0
     config = {
         "env": getattr(args, "env", "ExoArm-v1"),
@@ -248,6 +275,8 @@ def run(args: argparse.Namespace, agents: Mapping[str, Agent]) -> dict[str, Any]
         "controllers": list(args.controllers),
         "agents": list(getattr(args, "agent", [])),
     }
+    if margin_env is not None:  # the margins' env and budget (each row's delay_margin holds its delays' runs)
+        config["delay_margin_env"] = margin_env
     data = {**results, "config": config}
     print_table(
         results,

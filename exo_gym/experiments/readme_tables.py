@@ -667,6 +667,7 @@ def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> li
     """The wearer's benchmark (exo-gym fronts, exo-gym wearable): fronts, wearable points, held-out intervals."""
     tune, ho = data["tuning"], data["held_out_config"]
     any_t = next(iter(tune.values()))
+    margins = data["delay_margin"] if "rows" in data.get("delay_margin", {}) else None
     lines = [
         f"`{data['env']}`. Every family: {any_t['trials_per_seed']} trials × sampler seeds {any_t['seeds']} "
         f"(multivariate TPE), {any_t['episodes']['episodes']} tuning episodes of {any_t['episodes']['duration_s']:g} s "
@@ -679,8 +680,9 @@ def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> li
         "",
         "| family (parameters: per joint + shared) | feasible trials | wearable J (tuning) | held out: J | "
         "position RMSE (mm) | RMS interaction force (N) | peak force (N) | person's RMS torque (N·m) | "
-        "saturation (mean) | J improvement | force improvement | parameters at a bound |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "saturation (mean) | J improvement | force improvement | parameters at a bound |"
+        + (" delay margin (ms) | limit cycle at the nominal delay |" if margins is not None else ""),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|" + ("---|---|" if margins is not None else ""),
     ]
     for family, e in data["summary"].items():
         t, sel = tune[family], data["selection"][family]
@@ -691,8 +693,9 @@ def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> li
         bounds = sorted({b for p in pts.values() for b in p["at_bounds"]})
         head = f"{family} ({t['n_per_joint']}×7 + {t['n_shared']})"
         w = e.get("wearable")
+        margin = "" if margins is None else " {} | {} |".format(*_margin_cells(margins["rows"].get(family, {})))
         if w is None:
-            lines.append(f"| {head} | {feas}/{total} | none | – | – | – | – | – | – | – | – | – |")
+            lines.append(f"| {head} | {feas}/{total} | none | – | – | – | – | – | – | – | – | – |{margin}")
             continue
         imp = e.get("improvement_over_paper_pct", {})
         lines.append(
@@ -700,7 +703,7 @@ def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> li
             f"{_iv(w['rms_interaction_force'])} | {_iv(w['peak_interaction_force'], '.1f')} | "
             f"{_iv(w['rms_human_torque'])} | {_pct(w['saturation']['mean'])} | "
             f"{_iv(imp.get('tracking_j', {}), '+.1f', ' %')} | "
-            f"{_iv(imp.get('rms_interaction_force', {}), '+.1f', ' %')} | {', '.join(bounds) or 'none'} |"
+            f"{_iv(imp.get('rms_interaction_force', {}), '+.1f', ' %')} | {', '.join(bounds) or 'none'} |{margin}"
         )
     ref = data["summary"].get("vdc-nal", {}).get("default")
     if ref is not None:
@@ -708,6 +711,137 @@ def wearable_section(data: dict[str, Any], source: str, results_dir: Path) -> li
             "",
             f"The paper's gains on the same held-out episodes: J {_iv(ref['tracking_j'])}, position "
             f"{_iv(ref['pos_rmse_mm'])} mm, RMS interaction force {_iv(ref['rms_interaction_force'])} N.",
+        ]
+    if margins is not None:
+        lines += ["", *_margin_note(margins)]
+    if any("per_seed" in e for e in data["summary"].values()):
+        lines += ["", *wearable_per_seed(data)]
+    return lines
+
+
+def _margin_cells(rows: dict[str, Any]) -> tuple[str, str]:
+    """(each seed's point's margin, which seeds' points limit-cycle at the nominal delay) of one family's margins."""
+    from exo_gym.experiments.delay_margin import margin_text
+
+    seeds = {k: m for k, m in rows.items() if k != "default"}
+    if not seeds:
+        return "–", "–"
+    cycling = [k.removeprefix("seed") for k, m in seeds.items() if m["limit_cycle_at_nominal"]]
+    return "; ".join(margin_text(m).split(" (")[0] for m in seeds.values()), (
+        f"seeds {', '.join(cycling)}" if cycling else "none"
+    )
+
+
+def _margin_note(margins: dict[str, Any]) -> list[str]:
+    """The sentence under the wearable table that says how its delay margins were measured."""
+    c = margins["config"]
+    return [
+        f"Delay margin: the largest measurement-to-torque delay (1 ms control periods, tried 0…{c['max_delay']}) "
+        f"at which the point still tracks on `{c['env']}` (no unstable episode, at most "
+        f"{100 * c['max_saturation']:g} % of the substeps at a torque limit), {c['episodes']} episodes of "
+        f"{c['duration_s']:g} s per delay (seeds {c['first_seed']}…; `exo_gym/experiments/delay_margin.py`), one "
+        f"value per sampler seed's point in the seeds' order; the nominal delay is {c['nominal_delay_steps']} "
+        "period, and a point that fails there limit-cycles on the drives as built."
+    ]
+
+
+def wearable_per_seed(data: dict[str, Any]) -> list[str]:
+    """Every sampler seed's wearable point on its own (its tuning values, its held-out IQM over the episodes, its
+    delay margin when measured) beside the family's pooled figure (IQM over seeds × episodes) and its defaults."""
+    from exo_gym.experiments.delay_margin import margin_text
+
+    margins = data["delay_margin"]["rows"] if "rows" in data.get("delay_margin", {}) else None
+    lines = [
+        "Each sampler seed's wearable point on its own (held out: IQM [95 % interval] over its episodes), beside "
+        "the family's pooled figure (over seeds × episodes) and its default gains:",
+        "",
+        "| family | point | tuning J, force (N) | held out: J | position RMSE (mm) | RMS interaction force (N) | "
+        "saturation (mean) |" + (" delay margin (ms) |" if margins is not None else ""),
+        "|---|---|---|---|---|---|---|" + ("---|" if margins is not None else ""),
+    ]
+    for family, e in data["summary"].items():
+        pts, ms = data["selection"][family]["wearable"], (margins or {}).get(family, {})
+        rows = [(f"seed {s}", f"seed{s}", e.get("per_seed", {}).get(f"seed{s}"), p) for s, p in pts.items()]
+        pooled = e.get("wearable")
+        for label, key, w, p in [
+            ("default gains", "default", e["default"], None),
+            *rows,
+            ("**pooled**", "", pooled, None),
+        ]:
+            if w is None:
+                continue
+            tune = "–" if p is None else f"{p['values'][0]:.2f}, {p['values'][1]:.2f}"
+            margin = ""
+            if margins is not None:
+                margin = f" {_margin_cells(ms)[0] if key == '' else margin_text(ms.get(key))} |"
+            lines.append(
+                f"| {family} | {label} | {tune} | {_iv(w['tracking_j'])} | {_iv(w['pos_rmse_mm'])} | "
+                f"{_iv(w['rms_interaction_force'])} | {_pct(w['saturation']['mean'])} |{margin}"
+            )
+    return lines
+
+
+def fronts_v2_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The v2 fronts (exo-gym fronts --env ExoArm-v2): every family's search per sampler seed on its own (feasible
+    trials, least J, least force, wearable point, its points on the pooled front) beside the pooled front (every
+    family's report present in the folder, in ``search_spaces.FAMILIES`` order)."""
+    from exo_gym.experiments import wearable
+
+    folder = Path(source).parent
+    reports = wearable.load_fronts(results_dir / folder.name)
+    budget = wearable.force_budget(reports)
+    chosen = wearable.select(reports, budget)
+    first = next(iter(reports.values()))
+    ep = first["tuning_episodes"]
+    lines = [
+        f"`{first['env']}`, {len(reports)} families: {first['trials_per_seed']} trials × sampler seeds "
+        f"{', '.join(map(str, first['seeds']))} each (multivariate TPE, one study per seed), {ep['episodes']} tuning "
+        f"episodes of {ep['duration_s']:g} s (seeds {ep['first_seed']}…); feasible: saturation ≤ "
+        f"{100 * first['max_saturation']:g} % and no unstable episode. Values on the tuning episodes (the held-out "
+        f"ones are in the wearable table below): J = position RMSE (mm) + 1.745 × orientation RMSE (deg), force = "
+        f"RMS interaction force of all couplings (N); wearable point: the least J with the force within "
+        f"{budget:.2f} N (the paper's gains' force). Each seed's search is reported on its own, then the front "
+        f"pooled over the seeds (its size, and how many of its points each seed found). From `{folder}/*.json`.",
+        "",
+        "| family | sampler seed | feasible trials | least J (its force) | least force (its J) | wearable point: J, "
+        "force (trial) | points on the pooled front |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for family, rep in reports.items():
+        on_front = [p["sampler_seed"] for p in chosen[family]["front"]]
+        seeded: dict[str, list[dict[str, Any]]] = {
+            s: [dict(t, sampler_seed=int(s)) for t in st["trials"]] for s, st in rep["studies"].items()
+        }
+        runs = [(s, trials, str(on_front.count(int(s)))) for s, trials in seeded.items()]
+        runs.append(("**pooled**", [t for trials in seeded.values() for t in trials], str(len(on_front))))
+        for label, trials, front in runs:
+            ok = [t for t in trials if t["feasible"]]
+            lj = min(ok, key=lambda t: t["values"][0], default=None)
+            lf = min(ok, key=lambda t: t["values"][1], default=None)
+            w = wearable.wearable_trial(trials, budget)
+            which = "" if w is None or label != "**pooled**" else f", seed {w['sampler_seed']}"
+            lines.append(
+                f"| {family} | {label} | {len(ok)}/{len(trials)} | "
+                + ("–" if lj is None else f"{lj['values'][0]:.2f} ({lj['values'][1]:.2f} N)")
+                + " | "
+                + ("–" if lf is None else f"{lf['values'][1]:.2f} N ({lf['values'][0]:.2f})")
+                + " | "
+                + (
+                    "none"
+                    if w is None
+                    else f"{w['values'][0]:.2f}, {w['values'][1]:.2f} N (trial {w['number']}{which})"
+                )
+                + f" | {front} |"
+            )
+    spread = {
+        f: [p["values"][0] for p in sel["wearable"].values()] for f, sel in chosen.items() if len(sel["wearable"]) > 1
+    }
+    if spread:
+        lines += [
+            "",
+            "Spread of the wearable J between the sampler seeds (largest ÷ least, tuning episodes): "
+            + "; ".join(f"{f} {max(v) / min(v):.1f}×" for f, v in spread.items() if min(v) > 0)
+            + ".",
         ]
     return lines
 
@@ -834,21 +968,28 @@ def delay_margin_v2_section(data: dict[str, Any], source: str, results_dir: Path
         f"The largest measurement-to-torque delay (1 ms control periods, tried 0…{first['max_delay']}) with no "
         f"unstable episode and at most {data['max_saturation']:.0%} of the substeps at a torque limit; "
         f"{data['hardware']}; {len(first['seeds'])} episodes of {first['duration_s']:g} s (seeds "
-        f"{first['seeds'][0]}…) per delay, zero residual. The nominal delay is 1 period: a margin of 0 means the "
-        f"gains limit-cycle on the drives as built (an ideal-machine result). From `{source}`.",
+        f"{first['seeds'][0]}…) per delay, zero residual. The nominal delay is "
+        f"{first.get('nominal_delay_steps', 1)} period: gains that fail there limit-cycle on the drives as built "
+        f"(an ideal-machine result). From `{source}`.",
         "",
-        "| controller | delay margin (ms) | position RMSE at the margin (mm) | saturation one period beyond |",
-        "|---|---|---|---|",
+        "| controller | delay margin (ms) | position RMSE at the margin (mm) | saturation one period beyond | "
+        "at the nominal delay: saturation, unstable episodes | limit cycle at the nominal delay |",
+        "|---|---|---|---|---|---|",
     ]
+    from exo_gym.experiments.delay_margin import margin_text
+
     for label, m in rows.items():
         tried = {r["delay_steps"]: r for r in m["rows"]}
         at = tried.get(m["delay_margin_steps"])
         beyond = tried.get(m["delay_margin_steps"] + 1)
-        cap = f"≥ {m['max_delay']}" if beyond is None and m["delay_margin_steps"] == m["max_delay"] else ""
+        nominal = m.get("at_nominal") or tried.get(m.get("nominal_delay_steps", 1))
+        lc = m.get("limit_cycle_at_nominal", m["below_nominal"])
         lines.append(
-            f"| {label} | {cap or m['delay_margin_steps']}{' (below the nominal 1)' if m['below_nominal'] else ''} | "
+            f"| {label} | {margin_text(m).split(' (')[0]} | "
             f"{'–' if at is None else format(at['pos_rmse_mm'], '.2f')} | "
-            f"{'–' if beyond is None else format(beyond['saturation'], '.1%')} |"
+            f"{'–' if beyond is None else format(beyond['saturation'], '.1%')} | "
+            + ("–" if nominal is None else f"{nominal['saturation']:.1%}, {nominal['unstable']}")
+            + f" | {'yes' if lc else 'no'} |"
         )
     return lines
 
@@ -909,6 +1050,8 @@ SECTIONS = {
     "generalisation_v1": ("generalisation_v1/results.json", generalisation_v1_section),
     "handle_force": ("handle_force/results.json", handle_force_section),
     "calibration_v2": ("calibration_v2/results.json", calibration_v2_section),
+    "fronts_v2": ("fronts_v2/vdc-nal.json", fronts_v2_section),
+    "wearable_v2": ("wearable_v2/results.json", wearable_section),
     "delay_margin_v2": ("delay_margin_v2/results.json", delay_margin_v2_section),
 }
 

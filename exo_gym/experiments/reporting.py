@@ -70,6 +70,7 @@ def controller_columns(results: dict[str, dict[str, Any]]) -> tuple[tuple[str, A
         for header, key, fmt in WEARER_COLUMNS
         if all(r.get(key) is not None for r in results.values()) and (names or key != "rms_interaction_force")
     )  # the payload wearer's one coupling is the handle: its column is there already
+    wearer += margin_column(results)
     if not names:
         return CONTROLLER_COLUMNS[:6] + wearer + CONTROLLER_COLUMNS[6:]
     base = tuple(col for col in CONTROLLER_COLUMNS if col[0] != "RMS handle force (N)")
@@ -81,10 +82,24 @@ WEARER_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("person at their cap", "human_at_cap", ""),
     ("exo's mean power (W)", "mech_power_w", ".2f"),
     ("handle RMS jerk (m/s³)", "rms_jerk", ".1f"),
-    ("delay margin on v2 (ms)", "delay_margin_ms", ".0f"),
 )
 """(header, summary key, format; "" = a percentage) of the wearer's columns a table shows when every row has them
 (results saved before these metrics existed do not)."""
+
+MARGIN_HEADER = "delay margin (ms)"
+"""The column of the controllers' delay margins (``exo-gym evaluate`` on an env with drives): the largest loop delay
+with saturation ≤ 1 % and no unstable episode (``delay_margin.margin_text``; "–": a row without one, an agent)."""
+
+MARGIN_NOTE = "delay margin: the largest loop delay without a limit cycle; (lc): a limit cycle at the nominal delay"
+
+
+def margin_column(results: dict[str, dict[str, Any]], short: bool = False) -> tuple[tuple[str, Any], ...]:
+    """The delay-margin column when a row has a margin (``delay_margin`` of ``exo-gym evaluate``), else none."""
+    if not any("delay_margin" in r for r in results.values()):
+        return ()
+    from exo_gym.experiments.delay_margin import margin_text
+
+    return ((MARGIN_HEADER, lambda r: margin_text(r.get("delay_margin"), short)),)
 
 
 def _num(x: Any, spec: str) -> str:
@@ -116,18 +131,23 @@ def print_table(
     results: dict[str, dict[str, Any]], title: str = "Pose tracking (mean ± std over episodes)", wide: bool = False
 ) -> None:
     """A rich table of the summaries returned by ``evaluate_controllers`` and the wall time per step without the
-    compilation (``STEP_TIME_HEADER``): ``CONSOLE_COLUMNS`` within ``CONSOLE_WIDTH`` columns, or with ``wide``
-    the README's columns and every wearer's (``controller_columns``) however wide."""
+    compilation (``STEP_TIME_HEADER``): ``CONSOLE_COLUMNS`` (and the delay margin when the rows have one,
+    ``margin_column``) within ``CONSOLE_WIDTH`` columns, or with ``wide`` the README's columns and every wearer's
+    (``controller_columns``) however wide."""
     from rich.console import Console
     from rich.table import Table
 
-    columns = controller_columns(results) if wide else CONSOLE_COLUMNS
+    columns = controller_columns(results) if wide else CONSOLE_COLUMNS + margin_column(results, short=True)
     rows = [[name, *(cell(r) for _, cell in columns), fmt(r.get("step_time_ms"), ".1f")] for name, r in results.items()]
-    table = Table(title=title, caption=STEP_TIME_NOTE if wide else "ms/step: after warm-up; --wide: every column")
+    caption = STEP_TIME_NOTE if wide else "ms/step: after warm-up; --wide: every column"
+    if any("delay_margin" in r for r in results.values()):
+        caption += "\n" + MARGIN_NOTE
+    table = Table(title=title, caption=caption)
     headers = ["controller", *(h for h, _ in columns), STEP_TIME_HEADER]
-    for k, header in enumerate(headers):  # the cells never wrap, the headers may
+    for k, header in enumerate(headers):  # the cells never wrap, the headers may (with a margin: every one does)
         width = max((len(row[k]) for row in rows), default=1)
-        table.add_column(header, justify="left" if k == 0 else "right", min_width=width)
+        narrow = max(width, *map(len, header.split())) if MARGIN_HEADER in headers and not wide else None
+        table.add_column(header, justify="left" if k == 0 else "right", min_width=width, max_width=narrow)
     for row in rows:
         table.add_row(*row)
     if wide:

@@ -13,7 +13,12 @@ Every seed's wearable point and every family's default gains then run on the sam
 (seeds ``--seed`` …). The report gives, per family, the IQM and a 95 % interval of every metric over the
 (sampler seed × episode) matrix, resampling seeds and episodes (``two_level_bootstrap_ci``), and each family's
 improvement over the paper's gains on the same episodes, **in %, positive = the family's point is better** (lower
-J, lower force).
+J, lower force), and each seed's point's intervals on its own beside the pooled ones (``per_seed``).
+
+On an env with drives (ExoArm-v2) every seed's wearable point and every family's default also get their **delay
+margin** on that env (``exo_gym.experiments.delay_margin.delay_margin``: the largest loop delay with saturation
+≤ 1 % and no unstable episode, on the margin's own episodes, seeds 60 000…), and whether they limit-cycle at the
+nominal delay; ``--no-delay-margin`` skips it.
 
     exo-gym wearable --fronts runs/fronts_001 --episodes 30      # runs/wearable_NNN/results.json + PNGs
 """
@@ -23,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -217,9 +223,14 @@ def held_out(
     return rows
 
 
+PER_SEED_METRICS = ("tracking_j", "pos_rmse_mm", "rms_interaction_force", "saturation")
+"""The metrics of each seed's point reported on its own (``summarise``'s ``per_seed``)."""
+
+
 def summarise(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """Per family: its default's and its wearable points' intervals of every metric, and the improvements over the
-    paper's gains (the reference family's default) in % (positive: better)."""
+    """Per family: its default's and its wearable points' intervals of every metric (pooled over the sampler
+    seeds), each seed's point's own intervals of ``PER_SEED_METRICS`` (``per_seed``: over its episodes), and the
+    improvements over the paper's gains (the reference family's default) in % (positive: better)."""
     ref = rows[REFERENCE]["default"]["per_episode"] if REFERENCE in rows else None
     out: dict[str, Any] = {}
     for family, runs in rows.items():
@@ -233,6 +244,11 @@ def summarise(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
         }
         if points:
             entry["wearable"] = {k: interval(episode_matrix(points, k)) for k in present}
+            entry["per_seed"] = {
+                label: {k: interval(episode_matrix([r["per_episode"]], k)) for k in PER_SEED_METRICS if k in present}
+                for label, r in runs.items()
+                if label != "default"
+            }
             if ref is not None:
                 entry["improvement_over_paper_pct"] = {
                     k: interval(improvement(episode_matrix(points, k), episode_matrix([ref], k)[0]))
@@ -242,11 +258,53 @@ def summarise(rows: dict[str, dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def write_points(chosen: dict[str, Any], folder: Path) -> dict[str, Any]:
+def margins(env: str, chosen: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
+    """The delay margin (``delay_margin.delay_margin`` on ``env``) of every family's default gains and of every
+    sampler seed's wearable point: {"config": the margin's budget, "rows": {family: {"default" | "seedS": margin}}};
+    on an env without drives (no delay to vary) {"skipped": why}."""
+    from exo_gym.experiments import delay_margin as dm
+
+    if not dm.has_drives(env):
+        return {"skipped": f"{env} has no drives (the ideal exo): no loop delay to vary"}
+    out: dict[str, Any] = {
+        "config": {
+            "env": env,
+            "max_delay": args.max_delay,
+            "episodes": args.margin_episodes,
+            "duration_s": args.margin_duration,
+            "first_seed": dm.SEED,
+            "nominal_delay_steps": dm.NOMINAL_DELAY,
+            "max_saturation": dm.MAX_SATURATION,
+        },
+        "rows": {},
+    }
+    for family, sel in chosen.items():
+        runs = [("default", spaces.default_params(family, 7))]
+        runs += [(f"seed{s}", p["params"]) for s, p in sel["wearable"].items()]
+        for label, params in runs:
+            with warnings.catch_warnings():  # the NAL's κ warning of a small γ: the margin judges the outcome
+                warnings.simplefilter("ignore", RuntimeWarning)
+                m = dm.delay_margin(
+                    family,
+                    spaces.controller_kwargs(family, params, 7),
+                    max_delay=args.max_delay,
+                    episodes=args.margin_episodes,
+                    duration=args.margin_duration,
+                    env_id=env,
+                )
+            m.pop("controller_kwargs")  # the gains are the point's (selection, held_out)
+            out["rows"].setdefault(family, {})[label] = m
+            if not args.no_progress:
+                print(f"{family} {label}: delay margin {dm.margin_text(m)} ms", flush=True)
+    return out
+
+
+def write_points(chosen: dict[str, Any], folder: Path, margin_rows: dict[str, Any] | None = None) -> dict[str, Any]:
     """Each family's wearable point over its sampler seeds (the lowest tuning J of the seeds' points: chosen on
     tuning episodes only) as ``folder/<family>.json`` = ``{"wearable_point": {"controller", "controller_kwargs",
     …}}``, the file ``exo-gym train --base-gains`` and ``exo-gym headline --base-gains`` read; and the best family
-    by the same rule. Returns {family: file, "best_family": name}."""
+    by the same rule; with ``margin_rows`` (``margins``' rows) the point's delay margin too. Returns {family: file,
+    "best_family": name}."""
     from exo_gym.experiments.reporting import write_json
 
     files: dict[str, Any] = {}
@@ -264,6 +322,10 @@ def write_points(chosen: dict[str, Any], folder: Path) -> dict[str, Any]:
             "tuning_values": p["values"],
             "rule": "the lowest tuning J of the sampler seeds' wearable points",
         }
+        m = (margin_rows or {}).get(family, {}).get(f"seed{seed}")
+        if m is not None:
+            point["delay_margin_ms"] = m["delay_margin_ms"]
+            point["limit_cycle_at_nominal"] = m["limit_cycle_at_nominal"]
         path = folder / f"{family}.json"
         write_json(str(path), {"wearable_point": point})
         files[family] = str(path)
@@ -284,6 +346,10 @@ def from_args(args: argparse.Namespace, p: argparse.ArgumentParser) -> dict[str,
         p.error(f"--force-budget must be > 0 N, got {args.force_budget}")
     if (why := check_duration(args.duration)) is not None:
         p.error(why)
+    if not 0 <= args.max_delay <= 100 or args.margin_episodes < 1:
+        p.error(f"--max-delay in 0…100 and --margin-episodes >= 1, got {args.max_delay}, {args.margin_episodes}")
+    if (why := check_duration(args.margin_duration)) is not None:
+        p.error(f"--margin-duration: {why}")
     out = Path(checked_out(p, args.out, "wearable"))  # before the held-out episodes
     try:
         reports = load_fronts(args.fronts)
@@ -322,7 +388,9 @@ def from_args(args: argparse.Namespace, p: argparse.ArgumentParser) -> dict[str,
         "selection": chosen,
         "held_out_config": {"episodes": args.episodes, "first_seed": args.seed, "duration_s": args.duration},
     }
-    result["points"] = write_points(chosen, out / "points")
+    if not (args.no_eval or args.no_delay_margin):
+        result["delay_margin"] = margins(result["env"], chosen, args)
+    result["points"] = write_points(chosen, out / "points", result.get("delay_margin", {}).get("rows"))
     plot_fronts(reports, chosen, budget, str(out / "pareto.png"))
     plot_best_so_far(chosen, str(out / "best_so_far.png"))
     if not args.no_eval:
@@ -335,15 +403,29 @@ def from_args(args: argparse.Namespace, p: argparse.ArgumentParser) -> dict[str,
     return result
 
 
+def seed_margins(result: dict[str, Any], family: str) -> dict[str, Any]:
+    """{"seedS": margin} of ``family``'s wearable points (empty without margins)."""
+    rows = result.get("delay_margin", {}).get("rows", {}).get(family, {})
+    return {k: m for k, m in rows.items() if k != "default"}
+
+
 def print_summary(result: dict[str, Any]) -> None:
+    """The console's table: per family the pooled held-out J and force, and each seed's point's delay margin (ms;
+    "(limit cycle at N)" when it fails at the nominal delay N)."""
+    from exo_gym.experiments.delay_margin import margin_text
+
     print(f"force budget {result['force_budget_N']:.2f} N ({result['force_budget_source']})")
+    if "skipped" in result.get("delay_margin", {}):
+        print(f"no delay margins: {result['delay_margin']['skipped']}")
     for family, e in result["summary"].items():
         w = e.get("wearable")
         if w is None:
             print(f"{family:16s} no wearable point")
             continue
         j, f = w["tracking_j"], w["rms_interaction_force"]
+        ms = seed_margins(result, family)
+        margin = f"  delay margin per seed (ms) {'; '.join(margin_text(m) for m in ms.values())}" if ms else ""
         print(
             f"{family:16s} J IQM {j['iqm']:.2f} [{j['ci95'][0]:.2f}, {j['ci95'][1]:.2f}]  "
-            f"force {f['iqm']:.2f} N [{f['ci95'][0]:.2f}, {f['ci95'][1]:.2f}]"
+            f"force {f['iqm']:.2f} N [{f['ci95'][0]:.2f}, {f['ci95'][1]:.2f}]{margin}"
         )
