@@ -60,3 +60,22 @@ def test_absolute_comparison_is_the_difference_in_the_metric_s_unit() -> None:
         agents = {s: {"per_episode": [{"pos_rmse_mm": 1.0 + 0.1 * e + delta} for e in range(8)]} for s in range(3)}
         c = absolute_comparison(agents, ref)["pos_rmse_mm"]
         assert c["iqm"] == pytest.approx(delta) and c["verdict"] == verdict, c
+
+
+def test_the_headline_page_shows_the_absolute_differences_and_the_reward_shares() -> None:
+    from exo_gym.experiments.readme_tables import absolute_lines, reward_share_lines
+
+    agents = {s: {"per_episode": [{"pos_rmse_mm": 0.5 + 0.01 * e - 0.1, "rms_interaction_force": 20.0 + e}
+                                  for e in range(6)]} for s in range(3)}  # fmt: skip
+    ref = {"per_episode": [{"pos_rmse_mm": 0.5 + 0.01 * e, "rms_interaction_force": 20.0 + e} for e in range(6)]}
+    data = {
+        "absolute_vs": {"ref": absolute_comparison(agents, ref)},
+        "reward_shares": {"ref": {"return_mean": -6.0, "shares": {"pos": 0.5, "ori": 0.5}}, "gone": None},
+        "config": {"interaction_weight": 0.0},
+    }
+    text = "\n".join(absolute_lines(data, "ref") + reward_share_lines(data))
+    assert "-0.1000 [-0.1000, -0.1000] mm" in text and "| better |" in text  # 0.1 mm below, beyond 29 µm
+    assert "+0.00 [+0.00, +0.00] N" in text and "| equivalent |" in text  # the same force, inside ±0.5 N
+    assert "**In absolute units the residual agents are better than `ref` on position and equivalent" in text
+    assert "| ref | -6.00 | 50.0 % | 50.0 % |" in text
+    assert absolute_lines({}, "ref") == [] and reward_share_lines({"reward_shares": {}}) == []

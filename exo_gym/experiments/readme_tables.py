@@ -232,6 +232,7 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         lines.append(f"| {k} | {_pm(rows[k], 'pos_rmse_mm')} | {_ci(v['pos'])} | {_ci(v['ori'])} | {force} |")
     if "force" in data["claim"]:
         lines += ["", _answer(ref, data["claim"], bool(cfg.get("reference")))]
+    lines += absolute_lines(data, ref) + reward_share_lines(data)
     best = data.get("claim_best_checkpoint")
     if best and "force" in best:
         lines += [
@@ -252,6 +253,63 @@ def headline_seeds_section(data: dict[str, Any], source: str, results_dir: Path)
         )
         + ", 5000 replicates (`exo_gym/experiments/statistics.py`).",
     ]
+    return lines
+
+
+_UNITS = {"pos_rmse_mm": ("position RMSE", "mm", ".4f"), "ori_rmse_deg": ("orientation RMSE", "deg", ".4f"),
+          "rms_interaction_force": ("RMS interaction force", "N", ".2f")}  # fmt: skip
+
+
+def absolute_lines(data: dict[str, Any], ref: str) -> list[str]:
+    """The agents' differences from the reference in absolute units beside each metric's margin of practical
+    equivalence and the verdict (``agents.headline_seeds.absolute_comparison``; absent in older results)."""
+    comp = (data.get("absolute_vs") or {}).get(ref)
+    if not comp:
+        return []
+    lines = [
+        "",
+        f"In absolute units, agent − `{ref}` per episode (IQM over seeds × episodes, 95 % CI; negative: the agent "
+        "lower), against a margin of practical equivalence:",
+        "",
+        "| metric | difference | margin | why this margin | verdict |",
+        "|---|---|---|---|---|",
+    ]
+    for key, c in comp.items():
+        name, unit, spec = _UNITS.get(key, (key, "", ".4g"))
+        lo, hi = c["ci95"]
+        iv = "–" if c["iqm"] is None else f"{c['iqm']:+{spec}} [{lo:+{spec}}, {hi:+{spec}}] {unit}"
+        lines.append(f"| {name} | {iv} | ±{c['margin']:{spec}} {unit} | {c['margin_reason']} | {c['verdict']} |")
+    verdicts = {k: c["verdict"] for k, c in comp.items()}
+    pos, force = verdicts.get("pos_rmse_mm"), verdicts.get("rms_interaction_force")
+    if pos is not None:
+        lines += [
+            "",
+            f"**In absolute units the residual agents are {pos} than `{ref}` on position"
+            + (f" and {force} on interaction force" if force is not None else "")
+            + ' ("equivalent": the whole interval inside the margin; "inconclusive": it straddles a margin\'s '
+            "edge).**",
+        ]
+    return lines
+
+
+def reward_share_lines(data: dict[str, Any]) -> list[str]:
+    """Each row's mean return and each reward term's share of it (the agents' reward weights on every row)."""
+    shares = data.get("reward_shares")
+    if not shares or not any(shares.values()):
+        return []
+    terms = next(v["shares"] for v in shares.values() if v)
+    lines = [
+        "",
+        "The return per held-out episode and each reward term's share of it (every row under the agents' reward "
+        f"weights, interaction weight {data['config'].get('interaction_weight')}):",
+        "",
+        "| row | return (mean) | " + " | ".join(f"{t} share" for t in terms) + " |",
+        "|---|---|" + "---|" * len(terms),
+    ]
+    for row, v in shares.items():
+        if v:
+            cells = " | ".join(_pct(v["shares"][t]) for t in terms)
+            lines.append(f"| {row} | {v['return_mean']:.2f} | {cells} |")
     return lines
 
 
