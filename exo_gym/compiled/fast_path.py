@@ -227,7 +227,8 @@ class CompiledStepper:
         self.strapped = _NO_STRAPPED
         self._hardware: tuple = ()
         self._encoders: Any = None
-        self._point_at_hardware(*_no_hardware(n, config.frame_skip))  # the ideal exo's: read by no substep
+        self._placeholders = _no_hardware(n, config.frame_skip)  # the ideal exo's: read by no substep
+        self._point_at_hardware(*self._placeholders)
         self.cnt = np.zeros(L.CNW, dtype=np.int64)
         self.tables: tuple | None = None
         self._rows = 0
@@ -333,7 +334,8 @@ class CompiledStepper:
         n = self.n
         if drives is None:
             self.iset[L.I_HARDWARE] = 0
-            self._point_at_hardware(*_no_hardware(n, self.config.frame_skip))
+            if self._hardware[0] is not self._placeholders[0]:  # bound to them once, not at every reset
+                self._point_at_hardware(*self._placeholders)
             self._encoders = None
             return
         noise = np.zeros((self.config.frame_skip, n))
