@@ -3,6 +3,7 @@ from an MJCF) worn by a simulated human."""
 
 from gymnasium.envs.registration import register, registry
 
+import exo_gym.leading  # noqa: F401  (registers the leading wearer and the ExoArmTransparency/Assistance ids)
 import exo_gym.wearers.builtin  # noqa: F401  (registers the payload, strapped and myoarm wearers)
 from exo_gym.envs.exo_arm import EPISODE_STEPS, ExoArmEnv
 from exo_gym.low_level import LowLevelController
