@@ -27,6 +27,7 @@ SECTIONS = (
     "fronts_v2",
     "wearable_v2",
     "delay_margin_v2",
+    "headline_v2",
     "headline_v1",
     "residual_tuning",
     "headline_v1_tuned",
@@ -75,6 +76,10 @@ def front_families(folder: Path) -> tuple[str, ...]:
 
 
 HEADLINE_SEEDS = ("0", "1", "2", "3", "4")
+
+HEADLINE_V2_BASE = "vdc-nal-fc"
+"""The v2 headline's base: the best family of results/wearable_v2 (its ``points`` record ``best_family``; the lowest
+tuning J of the families' wearable points, tests/test_cli.py holds the two equal)."""
 """The residual agents' training seeds of the wearer's headline."""
 
 IMPROVEMENT_ALGOS = ("sac", "sbx-sac")
@@ -203,6 +208,35 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
         ],
         "delay_margin_v2": [
             ["delay-margin", "--points", *points_v2, "--fresh", "--out", f"{results}/delay_margin_v2/results.json"]
+        ],
+        "headline_v2": [  # residual SBX SAC on the best v2 wearable point (the wearable's best_family), tracking reward
+            [
+                "headline",
+                "--env",
+                "ExoArm-v2",
+                "--algo",
+                "sbx-sac",
+                "--seeds",
+                *HEADLINE_SEEDS,
+                "--no-scratch",
+                "--eval-freq",
+                "3000",
+                "--episodes",
+                "30",
+                "--interaction-weight",
+                "0",
+                "--base-gains",
+                f"{results}/wearable_v2/points/{HEADLINE_V2_BASE}.json",
+                "--tuned",
+                f"{results}/wearable_v2/points",
+                "--timesteps",
+                "40000",
+                "--stop-when-flat",
+                "--out",
+                f"{results}/headline_v2",
+                "--force",
+                "--no-progress",
+            ]
         ],
         "soak_v1": [
             [

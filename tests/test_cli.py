@@ -387,6 +387,9 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     )
     assert {Path(f).stem for f in dm.points} == {p.stem for p in (res / "wearable_v2" / "points").glob("*.json")}
     assert all(Path(f).parent == Path("results/wearable_v2/points") for f in dm.points) and dm.fresh
+    from agents.results import HEADLINE_V2_BASE
+
+    assert saved["points"]["best_family"] == HEADLINE_V2_BASE  # the v2 headline trains on the best wearable point
     (effort,) = [_parse(x) for x in steps["myoarm"]]
     cfg = json.loads((res / "myoarm" / "results.json").read_text())["config"]
     assert (effort.episodes, effort.duration, effort.seed) == (cfg["episodes"], cfg["duration"], cfg["seed"])
