@@ -28,6 +28,7 @@ SECTIONS = (
     "wearable_v2",
     "delay_margin_v2",
     "headline_v2",
+    "leading_v2",
     "headline_v1",
     "residual_tuning",
     "headline_v1_tuned",
@@ -207,7 +208,18 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
             ]
         ],
         "delay_margin_v2": [
-            ["delay-margin", "--points", *points_v2, "--fresh", "--out", f"{results}/delay_margin_v2/results.json"]
+            [
+                "delay-margin",
+                "--points",
+                *points_v2,
+                "--episodes",
+                "6",  # delay_margin.POINT_EPISODES × POINT_DURATION_S: the wearable's budget
+                "--duration",
+                "10",
+                "--fresh",
+                "--out",
+                f"{results}/delay_margin_v2/results.json",
+            ]
         ],
         "headline_v2": [  # residual SBX SAC on the best v2 wearable point (the wearable's best_family), tracking reward
             [
@@ -234,6 +246,22 @@ def recipe(results: str, storage: str) -> dict[str, list[list[str]]]:
                 "--stop-when-flat",
                 "--out",
                 f"{results}/headline_v2",
+                "--force",
+                "--no-progress",
+            ]
+        ],
+        "leading_v2": [  # the wearer leads: every leading controller on both tasks on the exo as built, 30 episodes
+            [
+                "leading",
+                "--env",
+                "ExoArm-v2",
+                "--task",
+                "transparency",
+                "assistance",
+                "--episodes",
+                "30",
+                "--out",
+                f"{results}/leading_v2",
                 "--force",
                 "--no-progress",
             ]

@@ -247,3 +247,27 @@ def test_the_wearable_table_names_the_seeds_whose_point_limit_cycles() -> None:
     rows = {"default": m(8, False), "seed0": m(1, False), "seed2": m(0, True), "seed3": m(8, False)}
     assert _margin_cells(rows) == ("1; 0; ≥ 8", "seeds 2")
     assert _margin_cells({"seed1": m(2, False)}) == ("2", "none")
+
+
+def test_the_exported_point_is_the_best_one_without_a_limit_cycle_at_the_nominal_delay(tmp_path) -> None:
+    """A seed's point with the lower tuning J but a limit cycle at the nominal delay (on the margin's episodes) is
+    passed over for the next one; a family whose every point limit-cycles is not the best family."""
+    from exo_gym.experiments.wearable import write_points
+
+    params = spaces.default_params("pd-gravity", 7)
+
+    def point(j: float) -> dict:
+        return {"trial": 1, "values": [j, 20.0], "params": params, "at_bounds": []}
+
+    chosen = {
+        "pd-gravity": {"wearable": {"0": point(1.0), "1": point(2.0)}},
+        "computed-torque": {"wearable": {"0": {**point(0.5), "params": spaces.default_params("computed-torque", 7)}}},
+    }
+    lc = {"delay_margin_ms": 0.0, "limit_cycle_at_nominal": True}
+    ok = {"delay_margin_ms": 2.0, "limit_cycle_at_nominal": False}
+    margins = {"pd-gravity": {"seed0": lc, "seed1": ok}, "computed-torque": {"seed0": lc}}
+    files = write_points(chosen, tmp_path, margins)
+    exported = json.loads((tmp_path / "pd-gravity.json").read_text())["wearable_point"]
+    assert exported["sampler_seed"] == 1 and exported["limit_cycle_at_nominal"] is False
+    assert files["best_family"] == "pd-gravity"  # computed-torque's J 0.5 limit-cycles
+    assert write_points(chosen, tmp_path / "none")["best_family"] == "computed-torque"  # no margins: by J alone

@@ -36,8 +36,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "exo_gym.experiments.delay_margin)",
     )
     p.add_argument("--max-delay", type=int, default=dm.MAX_DELAY, help="the largest delay a margin tries (periods)")
-    p.add_argument("--margin-episodes", type=int, default=dm.EPISODES, help="a margin's episodes per delay")
-    p.add_argument("--margin-duration", type=float, default=dm.DURATION_S, help="a margin's episode duration (s)")
+    p.add_argument(
+        "--margin-episodes",
+        type=int,
+        default=dm.POINT_EPISODES,
+        help="a margin's episodes per delay (more than exo-gym delay-margin's default: a tuned point may limit-cycle "
+        "in some episodes only, and the exported point is the best one without a limit cycle at the nominal delay)",
+    )
+    p.add_argument("--margin-duration", type=float, default=dm.POINT_DURATION_S, help="a margin's episode duration (s)")
     options.out(p, "wearable", "results.json, pareto.png, best_so_far.png")
     options.no_progress(p, "no progress bars")
 

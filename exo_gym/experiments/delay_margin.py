@@ -31,6 +31,12 @@ DURATION_S = 5.0
 MAX_DELAY = 8
 """The default budget of a margin: ``EPISODES`` episodes of ``DURATION_S`` per delay, delays 0…``MAX_DELAY``."""
 
+POINT_EPISODES = 6
+POINT_DURATION_S = 10.0
+"""The budget of a tuned point's margin (``exo-gym wearable``, the v2 recipe's ``delay-margin --points``): six
+episodes of the tuning episodes' 10 s per delay. Two of 5 s missed it: VDC-NAL-FC's seed-2 point passed them and then
+held a torque at its limit in 14 of 30 held-out episodes (results/headline_v2's rows)."""
+
 MARGIN_ENV = "ExoArm-v2"
 """The env a margin is measured on when the caller's env has no drives (the strapped wearer on the v2 exo)."""
 

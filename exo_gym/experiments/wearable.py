@@ -299,20 +299,29 @@ def margins(env: str, chosen: dict[str, Any], args: argparse.Namespace) -> dict[
     return out
 
 
+def _export_key(item: tuple[str, dict[str, Any]], margins: dict[str, Any]) -> tuple[bool, float]:
+    """The order of a family's sampler-seed points for export: those without a limit cycle at the nominal delay (by
+    their margin, measured on the margin's own episodes, not the held-out ones) first, then the lowest tuning J."""
+    seed, point = item
+    m = margins.get(f"seed{seed}")
+    return (bool(m is not None and m["limit_cycle_at_nominal"]), point["values"][0])
+
+
 def write_points(chosen: dict[str, Any], folder: Path, margin_rows: dict[str, Any] | None = None) -> dict[str, Any]:
-    """Each family's wearable point over its sampler seeds (the lowest tuning J of the seeds' points: chosen on
-    tuning episodes only) as ``folder/<family>.json`` = ``{"wearable_point": {"controller", "controller_kwargs",
-    …}}``, the file ``exo-gym train --base-gains`` and ``exo-gym headline --base-gains`` read; and the best family
-    by the same rule; with ``margin_rows`` (``margins``' rows) the point's delay margin too. Returns {family: file,
-    "best_family": name}."""
+    """Each family's wearable point over its sampler seeds as ``folder/<family>.json`` = ``{"wearable_point":
+    {"controller", "controller_kwargs", …}}``, the file ``exo-gym train --base-gains`` and ``exo-gym headline
+    --base-gains`` read: the lowest tuning J of the seeds' points without a limit cycle at the nominal delay (by their
+    margins, when ``margin_rows`` (``margins``' rows) has them; chosen without the held-out episodes), with its delay
+    margin; and the best family by the same rule. Returns {family: file, "best_family": name}."""
     from exo_gym.experiments.reporting import write_json
 
     files: dict[str, Any] = {}
-    best: tuple[float, str] | None = None
+    best: tuple[tuple[bool, float], str] | None = None
     for family, sel in chosen.items():
         if not sel["wearable"]:
             continue
-        seed, p = min(sel["wearable"].items(), key=lambda kv: kv[1]["values"][0])
+        margins = (margin_rows or {}).get(family, {})
+        seed, p = min(sel["wearable"].items(), key=lambda kv: _export_key(kv, margins))
         point = {
             "controller": family,
             "controller_kwargs": spaces.controller_kwargs(family, p["params"], 7),
@@ -320,7 +329,7 @@ def write_points(chosen: dict[str, Any], folder: Path, margin_rows: dict[str, An
             "sampler_seed": int(seed),
             "trial": p["trial"],
             "tuning_values": p["values"],
-            "rule": "the lowest tuning J of the sampler seeds' wearable points",
+            "rule": "the lowest tuning J of the sampler seeds' points without a limit cycle at the nominal delay",
         }
         m = (margin_rows or {}).get(family, {}).get(f"seed{seed}")
         if m is not None:
@@ -329,8 +338,9 @@ def write_points(chosen: dict[str, Any], folder: Path, margin_rows: dict[str, An
         path = folder / f"{family}.json"
         write_json(str(path), {"wearable_point": point})
         files[family] = str(path)
-        if best is None or p["values"][0] < best[0]:
-            best = (p["values"][0], family)
+        key = _export_key((seed, p), margins)  # a family whose every point limit-cycles is not the best
+        if best is None or key < best[0]:
+            best = (key, family)
     files["best_family"] = best[1] if best else None
     return files
 
