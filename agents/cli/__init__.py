@@ -81,6 +81,9 @@ COMMANDS: dict[str, Command] = {
         "delay_margin",
         "the largest loop delay each controller at its gains survives on ExoArm-v2 without a limit cycle",
     ),
+    "leading": _c(
+        "leading", "the wearer leads: every leading controller on transparency and assistance, against the free arm"
+    ),
     "readme": _c("readme", "rewrite the README's tables from results/"),
     "results": _c(
         "results", "regenerate results/ and the README's tables (the one command that writes results/)", "rl", "sweep"

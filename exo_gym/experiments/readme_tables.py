@@ -1052,6 +1052,75 @@ def delay_margin_v2_section(data: dict[str, Any], source: str, results_dir: Path
     return lines
 
 
+LEADING_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("hand dev. from the free arm, RMS (mm)", "hand_deviation_mm", ".1f"),
+    ("max (mm)", "hand_deviation_max_mm", ".0f"),
+    ("joint dev. RMS (deg)", "joint_deviation_deg", ".2f"),
+    ("effort ratio", "effort_ratio", ".2f"),
+    ("movement time (s)", "movement_time_mean_s", ".2f"),
+    ("free arm (s)", "free_movement_time_mean_s", ".2f"),
+    ("movement-time ratio", "movement_time_ratio", ".2f"),
+    ("force above the floor (N)", "force_above_floor_n", ".2f"),
+    ("floor (N)", "floor_force_n", ".1f"),
+    ("return", "return", ".0f"),
+)
+"""(header, metric, format) of the leading tables' columns (``exo_gym.experiments.leading``); each task's reward
+terms' returns follow."""
+
+
+def leading_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The wearer leads (``exo-gym leading``): per task a row per controller, every metric against the free arm as
+    IQM [95 % interval] over the episodes, each reward term's part of the return, the unstable episodes, and the
+    row of the highest IQM return among the rows without an unstable episode (an unstable episode ends at its
+    failure, so its return sums fewer steps); a run still going (``complete`` false) is marked partial."""
+    cfg = data["config"]
+    lines = [
+        f"{cfg['episodes']} held-out episodes of {cfg['duration']:g} s per row (seeds {cfg['seed']}…, the same in "
+        f"every row and task), zero residual, assistance level {cfg['assistance_level']:g} (the gravity-assistance "
+        f"row's fraction), {cfg['condition']} person; IQM [95 % interval]: {cfg['statistics']}. Effort ratio: the "
+        "person's RMS joint torque ÷ the same on the free arm; movement time: the mean of the movements timed in the "
+        "episode (5 % of the peak hand speed); force above the misalignment floor: signed. An unstable episode ends "
+        "at its failure: its metrics and return cover the steps before it, so a row with one is not ranked. From `"
+        + source
+        + "`.",
+    ]
+    if not data.get("complete", True):
+        lines += ["", "**Partial**: the run was still going when this was written; each row's episodes are shown."]
+    for env_id, task in data["tasks"].items():
+        terms = task["terms"]
+        headers = ["controller", "episodes", *(h for h, _, _ in LEADING_COLUMNS), *(f"return: {t}" for t in terms)]
+        lines += [
+            "",
+            f"**`{env_id}`** ({task['task']}):",
+            "",
+            "| " + " | ".join([*headers, "unstable"]) + " |",
+            "|" + "---|" * (len(headers) + 1),
+        ]
+        for name, row in task["rows"].items():
+            m = row["metrics"]
+            cells = [_iv(m[k], spec) for _, k, spec in LEADING_COLUMNS]
+            cells += [_iv(m[f"return_{t}"], ".0f") for t in terms]
+            lines.append(
+                f"| {name} | {row['episodes']} | " + " | ".join(cells) + f" | {row['unstable']}/{row['episodes']} |"
+            )
+        returns = {n: r["metrics"]["return"] for n, r in task["rows"].items() if r["unstable"] == 0}
+        ranked = sorted((c["iqm"], n) for n, c in returns.items() if c["iqm"] is not None)[::-1]
+        if ranked:
+            best = returns[ranked[0][1]]
+            overlap = [n for _, n in ranked[1:] if returns[n]["ci95"][1] >= best["ci95"][0]]
+            lines += [
+                "",
+                f"Highest IQM return of the rows without an unstable episode: **{ranked[0][1]}** "
+                f"({_iv(best, '.0f')}); "
+                + (
+                    f"the return intervals of {', '.join(overlap)} overlap it."
+                    if overlap
+                    else "no other row's return interval overlaps it."
+                ),
+            ]
+    return lines
+
+
 WIDTH = 120
 """Prose lines of a generated block are wrapped at this many characters (table rows are not)."""
 
@@ -1074,6 +1143,37 @@ def summary_section(data: dict[str, Any], source: str, results_dir: Path) -> lis
     ]
     lines += ["| " + " | ".join([name, *(cell(r) for _, cell in columns)]) + " |" for name, r in results.items()]
     return lines
+
+
+def answer_v2_section(data: dict[str, Any], source: str, results_dir: Path) -> list[str]:
+    """The README's answer on the exo as it is built: does residual RL improve the best wearable classical
+    controller of ExoArm-v2, in absolute units beside the margins of practical equivalence (the v2 headline)."""
+    ref, cfg = data["reference"], data["config"]
+    comp = (data.get("absolute_vs") or {}).get(ref, {})
+    rows = data["rows"]
+    parts = []
+    for key in ("pos_rmse_mm", "rms_interaction_force", "ori_rmse_deg"):
+        c = comp.get(key)
+        if c is None or c["iqm"] is None:
+            continue
+        name, unit, spec = _UNITS[key]
+        parts.append(
+            f"{name} {c['iqm']:+{spec}} {unit} [{c['ci95'][0]:+{spec}}, {c['ci95'][1]:+{spec}}] against ±"
+            f"{c['margin']:{spec}} {unit}: **{c['verdict']}**"
+        )
+    agents = data["agents"]
+    pos = data["residual_pos_rmse_mm"]
+    return [
+        f"**Does residual RL improve the best wearable classical controller on the exo as it is built?** On "
+        f"`{_residual_env(cfg)}` (drives with delay, bandwidth and friction; 17-bit encoders), {len(agents)} residual "
+        f"{cfg['algo'].upper()} agents on `{ref}` ({rows[ref]['pos_rmse_mm_mean']:.3f} mm, "
+        f"{rows[ref]['rms_interaction_force']:.1f} N on {cfg['episodes']} held-out episodes) reach "
+        f"{pos['iqm']:.3f} mm (IQM, 95 % CI {pos['ci95'][0]:.3f} … {pos['ci95'][1]:.3f}). Agent − `{ref}` per "
+        "episode, IQM over seeds × episodes with its 95 % interval, against the margin of practical equivalence: "
+        + "; ".join(parts)
+        + f". From `{source}`; the whole table and the reward's shares: "
+        "[docs/results/hardware.md](docs/results/hardware.md).",
+    ]
 
 
 SUMMARY_COLUMNS = (
@@ -1111,6 +1211,9 @@ SECTIONS = {
     "fronts_v2": ("fronts_v2/vdc-nal.json", fronts_v2_section),
     "wearable_v2": ("wearable_v2/results.json", wearable_section),
     "delay_margin_v2": ("delay_margin_v2/results.json", delay_margin_v2_section),
+    "leading_v2": ("leading_v2/results.json", leading_section),
+    "headline_v2": ("headline_v2/results.json", headline_section),
+    "answer_v2": ("headline_v2/results.json", answer_v2_section),
 }
 
 

@@ -35,6 +35,7 @@ from exo_gym.envs.exo_arm import ExoArmEnv
 from exo_gym.leading.observation import LeadingControllerAdapter, LeadingObservation, build_leading_controller
 from exo_gym.leading.rewards import TASK_TERMS, TaskSettings, leading_reward
 from exo_gym.leading.wearer import LeadingWearer
+from exo_gym.strapped.params import LETTING_GO
 
 LEADING_DURATION = 10.0
 """s: the leading envs' default episode, every ExoArm id's (``exo_gym.EPISODE_STEPS``): five movements of ≤ 1.4 s
@@ -84,6 +85,9 @@ class ExoArmLeadingEnv(ExoArmEnv):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
         if controller is not None and "low_level_controller" in kwargs:
             raise ValueError("give either controller=<name> or low_level_controller=<object>, not both")
+        # issue 29 item 6: the couplings that can let go (the grasp's grip limit and slip, the straps' stiffening) are
+        # on by default here, off on the ExoArm ids (exo_gym.strapped.params.LETTING_GO; a user's value wins)
+        kwargs["human_options"] = {**LETTING_GO, **(kwargs.get("human_options") or {})}
         super().__init__(
             wearer="leading", episode_duration=episode_duration, compiled=compiled, observe_interaction=False, **kwargs
         )

@@ -143,7 +143,7 @@ class LeadingWearer(StrappedWearer):
         self._g_ref: np.ndarray = np.zeros(7)
         self._clear_step_sums()
 
-    def compiled_tables(self) -> None:  # type: ignore[override]
+    def compiled_tables(self) -> None:
         return None
 
     # -- reset ---------------------------------------------------------------------------------------------------

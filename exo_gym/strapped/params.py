@@ -5,7 +5,9 @@ Drawn, in this order: the segments exactly as the v0 payload draws them (``exo_g
 sex, body mass, three segment-length factors; de Leva 1996), the person's passive joint stiffness and damping
 (7 + 7), per coupling (``COUPLINGS`` order, all three drawn whether present or not, so the stream does not depend
 on the exo) the 6-D stiffness and a damping ratio, and the misalignment of the shoulder and elbow centres
-(magnitude, then a direction uniform on the sphere, for each).
+(magnitude, then a direction uniform on the sphere, for each); then, only where the options turn them on, the
+grip and its friction (``grip_force_range``, ``grip_friction``) and the straps' stiffening length
+(``strap_stiffening_mm``): off (the ExoArm ids' default) nothing more is drawn and the stream is v1's.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import numpy as np
 from exo_gym.human.params import check_range
 from exo_gym.human.payload import draw_segments
 from exo_gym.strapped.compose import COUPLING_SEGMENT, COUPLINGS, StrappedIndex
+from exo_gym.strapped.coupling import CouplingLaw, GraspLimit
 
 SEGMENT_ORDER = ("upper_arm", "forearm", "hand")
 #: Joints 0-3 (shoulder, elbow) take the ``passive_*`` ranges, 4-6 (pronation, wrist) the ``wrist_passive_*``.
@@ -54,6 +57,10 @@ class StrappedRanges:
     grasp_rot_stiffness_tilt: tuple[float, float] = (2.0, 6.0)  # N·m/rad about the two other axes
     damping_ratio: tuple[float, float] = (0.5, 1.0)  # per coupling, of each axis with the held segment's mass
     misalignment_mm: tuple[float, float] = (0.0, 20.0)  # |offset| of the shoulder and of the elbow centre
+    # the couplings that can let go (docs/design.md §8; off: (0, 0), the ExoArm ids' default; ``LETTING_GO`` on)
+    grip_force_range: tuple[float, float] = (0.0, 0.0)  # N, grip on the handle × strength (Jamar-type cylinder grip)
+    grip_friction: tuple[float, float] = (0.4, 0.6)  # hand–handle μ (bare hand on aluminium 0.50), with the grip only
+    strap_stiffening_mm: tuple[float, float] = (0.0, 0.0)  # δ0 of k(δ) = k0 e^{δ/δ0} (Schiebl 2025: 1/b = 25–100 mm)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -69,6 +76,22 @@ class StrappedRanges:
                 raise ValueError(f"strapped option {name} must be > 0 (a coupling needs it), got {getattr(self, name)}")
         if self.misalignment_mm[1] > 100.0:
             raise ValueError(f"misalignment_mm must be at most 100 mm (a strapped arm), got {self.misalignment_mm}")
+        for name in ("grip_force_range", "strap_stiffening_mm"):
+            lo, hi = getattr(self, name)
+            if hi > 0.0 and lo <= 0.0:
+                raise ValueError(f"strapped option {name} must be (0, 0) (off) or have lo > 0, got {(lo, hi)}")
+        if self.grip_force_range[1] > 0.0 and self.grip_friction[0] <= 0.0:
+            raise ValueError(f"strapped option grip_friction must be > 0 with a grip, got {self.grip_friction}")
+
+    @property
+    def grasp_limited(self) -> bool:
+        """Whether the handle grasp has a grip limit (and slips beyond it)."""
+        return self.grip_force_range[1] > 0.0
+
+    @property
+    def straps_stiffen(self) -> bool:
+        """Whether the cuffs stiffen with their deflection."""
+        return self.strap_stiffening_mm[1] > 0.0
 
 
 @dataclass
@@ -89,6 +112,9 @@ class StrappedParams:
     damping_ratio: np.ndarray = field(default_factory=lambda: np.zeros(3))
     shoulder_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m, world frame
     elbow_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m, world frame at the zero pose
+    grip_force: float = 0.0  # N, the drawn grip at nominal strength (0: the grasp holds any load)
+    grip_friction: float = 0.0  # hand–handle μ
+    strap_delta0: float = 0.0  # m, the straps' stiffening length δ0 (0: linear straps)
 
     def rows(self, index: StrappedIndex) -> tuple[np.ndarray, np.ndarray]:
         """(K, D), each (nc, 6): the rows of the couplings ``index`` has, in its order."""
@@ -147,7 +173,46 @@ def draw_params(rng: np.random.Generator, index: StrappedIndex, ranges: Strapped
     lo, hi = r.misalignment_mm
     p.shoulder_offset = 1e-3 * rng.uniform(lo, hi) * _unit(rng)
     p.elbow_offset = 1e-3 * rng.uniform(lo, hi) * _unit(rng)
+    # the couplings that can let go: drawn last and only when on, so the stream of the ExoArm ids is unchanged
+    if r.grasp_limited:
+        p.grip_force = float(rng.uniform(*r.grip_force_range))
+        p.grip_friction = float(rng.uniform(*r.grip_friction))
+    if r.straps_stiffen:
+        p.strap_delta0 = 1e-3 * float(rng.uniform(*r.strap_stiffening_mm))
     return p
+
+
+LETTING_GO: dict[str, tuple[float, float]] = {
+    "grip_force_range": (158.0, 236.0),
+    "strap_stiffening_mm": (25.0, 100.0),
+}
+"""The ``human_options`` that turn on the couplings that can let go (the leading envs' default): the maximum grip
+on 38–76 mm cylinders, 158–236 N (multi-axis grip dynamometer, 16 subjects: PMC3855544, Ergonomics), scaled by
+the person's strength, and the straps' stiffening length δ0 = 1/b with Schiebl et al.'s (2025) exponential rates
+b = 0.01–0.04 mm⁻¹ (their subject-group regressions, translation)."""
+
+
+def nonlinear_couplings_reason(r: StrappedRanges) -> str | None:
+    """Why the compiled loop cannot run these ranges (its coupling twin, ``exo_gym.compiled.coupling``, is the
+    linear spring-damper), or None."""
+    on = [n for n, v in (("grip_force_range", r.grasp_limited), ("strap_stiffening_mm", r.straps_stiffen)) if v]
+    if not on:
+        return None
+    return (
+        f"the couplings that can let go ({', '.join(on)}: the grasp's slip, the straps' stiffening) have no twin in "
+        "the compiled loop (exo_gym.compiled.coupling is the linear spring-damper); the strapped wearer runs on the "
+        "Python path"
+    )
+
+
+def coupling_law(p: StrappedParams, index: StrappedIndex, strength: float = 1.0) -> CouplingLaw | None:
+    """The episode's ``CouplingLaw`` (None if both parts are off): the grip ``p.grip_force`` × ``strength`` (the
+    person's strength relative to the nominal man's, ``MotorParams.strength`` / ``STRENGTH_MALE``) with μ =
+    ``p.grip_friction``, and the straps' δ0 = ``p.strap_delta0``."""
+    grasp = GraspLimit(p.grip_force * strength, p.grip_friction) if p.grip_force > 0.0 else None
+    if grasp is None and p.strap_delta0 <= 0.0:
+        return None
+    return CouplingLaw(tuple(index.couplings), p.strap_delta0, grasp)
 
 
 class NominalHuman:

@@ -34,8 +34,22 @@ from controllers.trajectory import PoseTrajectory, sample_many
 from exo_gym.human.intents import make_intent
 from exo_gym.options import check_range
 from exo_gym.strapped.compose import compose_strapped
-from exo_gym.strapped.motor import MOTOR_INTENTS, PASSIVE_INTENTS, MotorParams, MotorRanges, motor_torque
-from exo_gym.strapped.params import NominalHuman, StrappedParams, StrappedRanges, apply_params
+from exo_gym.strapped.motor import (
+    MOTOR_INTENTS,
+    PASSIVE_INTENTS,
+    STRENGTH_MALE,
+    MotorParams,
+    MotorRanges,
+    motor_torque,
+)
+from exo_gym.strapped.params import (
+    NominalHuman,
+    StrappedParams,
+    StrappedRanges,
+    apply_params,
+    coupling_law,
+    nonlinear_couplings_reason,
+)
 from exo_gym.strapped.strap_in import strap_in
 from exo_gym.wearers.base import CAP_FRACTION
 from exo_gym.wearers.coupled import CoupledWearer
@@ -249,7 +263,11 @@ class StrappedWearer(CoupledWearer):
     mode = "strapped"  # the compiled loop's strapped twin (``compiled_tables``)
 
     def configure(self, options: Mapping[str, Any]) -> StrappedConfig:
-        return StrappedConfig.from_options(options)
+        config = StrappedConfig.from_options(options)
+        reason = nonlinear_couplings_reason(config.body)  # the grasp's slip, the straps' stiffening: Python only
+        if reason is not None:
+            self.python_only_reason = reason
+        return config
 
     def compose(self, path: str) -> mujoco.MjModel:
         self.strapped = compose_strapped(path)
@@ -275,6 +293,8 @@ class StrappedWearer(CoupledWearer):
         m.body_gravcomp[self._bodies] = motor.gravity_support
         m.actuator_ctrlrange[idx.human_actuators] = np.stack([-motor.strength, motor.strength], axis=1)
         m.jnt_actfrcrange[idx.human_joints] = np.stack([-motor.strength, motor.strength], axis=1)
+        # the couplings that can let go (None: off), their grip scaled by this person's strength, no slip yet
+        self.law = coupling_law(p, idx, float(motor.strength[0] / STRENGTH_MALE[0]))
 
     def _strap_in(self, q_exo: np.ndarray, data: mujoco.MjData) -> np.ndarray:
         return strap_in(self.model, data, self.index, q_exo, self._sites, ik=not self.strapped.bundled)
@@ -334,5 +354,7 @@ class StrappedWearer(CoupledWearer):
         p = self.params
         return {"sex": p.sex, "body_mass_kg": p.body_mass, "arm_mass_kg": float(np.sum(p.segment_mass))}
 
-    def compiled_tables(self) -> StrappedWearer:
-        return self
+    def compiled_tables(self) -> StrappedWearer | None:
+        """The wearer itself (the compiled loop's tables), or None when the couplings can let go
+        (``python_only_reason`` says why)."""
+        return None if nonlinear_couplings_reason(self.config.body) else self

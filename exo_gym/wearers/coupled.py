@@ -18,7 +18,7 @@ import numpy as np
 from exo_gym.human.intents import Intent, TaskLike, make_intent
 from exo_gym.human.params import HumanParams
 from exo_gym.strapped.compose import StrappedModel, exo_spec_v1
-from exo_gym.strapped.coupling import apply_couplings
+from exo_gym.strapped.coupling import CouplingLaw, apply_couplings
 from exo_gym.strapped.motor import PASSIVE_INTENTS, MotorParams, disturbance_table, draw_motor
 from exo_gym.strapped.params import StrappedParams, draw_params
 from exo_gym.strapped.strap_in import HumanSites
@@ -78,6 +78,7 @@ class CoupledWearer(Wearer):
         self.motor = MotorParams()
         self.K = np.zeros((len(idx.couplings), 6))
         self.D = np.zeros((len(idx.couplings), 6))
+        self.law: CouplingLaw | None = None  # the couplings that can let go (the subclasses' ``_write_motor``)
         self.q_int = np.zeros((1, 7))
         self.qd_int = np.zeros((1, 7))
         self.dist = np.zeros((1, 7))
@@ -178,8 +179,9 @@ class CoupledWearer(Wearer):
 
     def couple(self, data: mujoco.MjData) -> np.ndarray:
         """Add every coupling's wrench to ``data.qfrc_applied`` (zeroed by the caller) and return them (nc, 6): what
-        the person applies on the exo at each exo coupling site (world frame, moment about the site)."""
-        return apply_couplings(self.model, data, self.index, self.K, self.D)
+        the person applies on the exo at each exo coupling site (world frame, moment about the site); by the
+        episode's ``CouplingLaw`` when the options turn the grasp's limit or the straps' stiffening on."""
+        return apply_couplings(self.model, data, self.index, self.K, self.D, self.law)
 
     def substep(self, k: int, data: mujoco.MjData, pos: np.ndarray, quat: np.ndarray, rec: SubstepRecord) -> np.ndarray:
         """The person's actuators, the couplings into ``qfrc_applied``; records the couplings' wrenches (and their
@@ -207,6 +209,8 @@ class CoupledWearer(Wearer):
         info["interaction_rms"] = dict(zip(names, rms, strict=False))
         info["interaction_peak"] = dict(zip(names, rec.interaction_peak.tolist(), strict=False))
         info["human_torque"] = self.joint_torque(data)
+        if self.law is not None and self.law.grasp is not None:
+            info["grasp_slip"] = self.law.info()
 
     def summary(self) -> dict[str, Any]:
         """The drawn person in a few numbers (``info["human"]`` of reset)."""
