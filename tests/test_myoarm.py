@@ -177,3 +177,98 @@ def test_short_soak_every_intent_and_residual():
             what = (intent, actions, r["failures"], r["exceptions"])
             assert r["unstable"] == 0 and r["escaped_exceptions"] == 0, what
             assert r["steps"] == 100
+
+
+def test_fitted_to_the_exo_strapped_in_without_a_gap_on_twenty_seeds():
+    """Issue 29's "the muscled wearer's strap gap < 5 mm at reset on 20 seeds", with the option ``fit_to_exo`` and
+    the default misalignment (0–20 mm): MoBL scaled to the exo's links (upper arm × 1.032, forearm × 1.066), the exo
+    fitted at the person's glenohumeral centre in the start posture, the cuffs strapped where the exo's land along
+    the segments (≤ 5 cm) and the bar up to 1 cm deeper or shallower in the hand. Measured on seeds 0–19
+    (``python -m pytest -s``): 0.0–1.1 mm, mean 0.2 mm (the default, MoBL as built: 10.8–47.0 mm, mean 27.2 mm,
+    ``test_default_keeps_mobl_as_built_and_its_strap_gap``). The sites the strap-in moved onto the exo's sit within
+    their slide limits of their places on the bones, plus the gap."""
+    e = gym.make("ExoArm-v1", human_options={"wearer": "myoarm", "fit_to_exo": True}).unwrapped
+    w = e.wearer
+    ch, idx, m = w.chain, w.index, w.model
+    assert w.fit_to_exo
+    assert ch.scale["upper_arm"] == pytest.approx(1.032, abs=1e-3) and ch.scale["forearm"] == pytest.approx(
+        1.066, abs=1e-3
+    )
+    gaps = []
+    for seed in range(20):
+        _, info = e.reset(seed=seed)
+        gap = info["human"]["strap_gap_mm"]
+        gaps.append(gap)
+        d = e.data
+        np.testing.assert_allclose(d.site_xpos[idx.human_sites], d.site_xpos[idx.exo_sites], atol=1e-9)
+        moved = m.site_pos[idx.human_sites] - w._sites.pos  # in each site's body frame
+        along = np.einsum("ci,ci->c", moved, ch.slide_axes)
+        across = np.linalg.norm(moved - along[:, None] * ch.slide_axes, axis=1)
+        assert np.all(np.abs(along) <= ch.slide_limits + 1e-3 * gap + 1e-9), (seed, along)
+        assert np.all(across <= 1e-3 * gap + 1e-6), (seed, across)
+        gh = d.xpos[idx.human_bodies["upper_arm"]]  # fitted: the shoulder centre at the exo's plus the drawn offset
+        np.testing.assert_allclose(gh, d.xanchor[0] + w.params.shoulder_offset, atol=2e-4)
+    print("fit_to_exo strap gaps (mm), seeds 0-19:", np.round(gaps, 1).tolist())
+    assert max(gaps) < 5.0, gaps
+    e.close()
+
+
+def test_default_keeps_mobl_as_built_and_its_strap_gap(composed):
+    """Without ``fit_to_exo`` (the ExoArm ids' muscled wearer) MoBL is composed as myo-sim builds it: every segment
+    factor 1.0, its segment lengths and its muscles' length ranges exactly myo-sim's, no sliding sites; the
+    strap-in is the plain IK, which leaves MoBL's misfit to the exo as the strap gap: 10.8–47.0 mm (mean 27.2) on
+    seeds 0–19, measured (``python -m pytest -s``), against ``fit_to_exo``'s 0.0–1.1 mm. The sites the strap-in
+    moved onto the exo's moved by exactly the gap at most (no slide)."""
+    from exo_gym.myoarm.compose import SEGMENT_ENDS, myoarm_spec
+
+    sm, chain = composed
+    assert chain.scale == {"upper_arm": 1.0, "forearm": 1.0}
+    assert chain.slide_axes is None and chain.slide_limits is None
+    ref = myoarm_spec().compile()
+    d, dr = mujoco.MjData(sm.model), mujoco.MjData(ref)
+    mujoco.mj_forward(sm.model, d)
+    mujoco.mj_forward(ref, dr)
+    for a, b in SEGMENT_ENDS.values():
+        length = np.linalg.norm(d.xpos[sm.model.body("human_" + b).id] - d.xpos[sm.model.body("human_" + a).id])
+        ref_length = np.linalg.norm(dr.xpos[ref.body(b).id] - dr.xpos[ref.body(a).id])
+        assert length == pytest.approx(ref_length, abs=1e-12)
+    np.testing.assert_array_equal(sm.model.actuator_lengthrange[chain.muscles], ref.actuator_lengthrange)
+    np.testing.assert_allclose(d.actuator_length[chain.muscles], dr.actuator_length, rtol=1e-12)
+
+    e = gym.make("ExoArm-v1", human_options={"wearer": "myoarm"}).unwrapped
+    w, idx, m = e.wearer, e.wearer.index, e.wearer.model
+    assert not w.fit_to_exo
+    gaps = []
+    for seed in range(20):
+        _, info = e.reset(seed=seed)
+        assert "fit_shift_mm" not in info["human"]
+        gaps.append(info["human"]["strap_gap_mm"])
+        np.testing.assert_allclose(e.data.site_xpos[idx.human_sites], e.data.site_xpos[idx.exo_sites], atol=1e-9)
+        moved = np.linalg.norm(m.site_pos[idx.human_sites] - w._sites.pos, axis=1)
+        assert np.max(moved) <= 1e-3 * gaps[-1] + 1e-9, (seed, moved)
+    print("default strap gaps (mm), seeds 0-19:", np.round(gaps, 1).tolist())
+    assert min(gaps) > 10.0 and max(gaps) > 40.0, gaps
+    e.close()
+
+
+def test_fit_to_exo_must_be_a_bool():
+    with pytest.raises(ValueError, match="'fit_to_exo' must be True or False"):
+        gym.make("ExoArm-v1", human_options={"wearer": "myoarm", "fit_to_exo": "scaled"})
+
+
+def test_scaled_muscles_work_at_the_unscaled_normalised_lengths():
+    """With ``fit_to_exo`` the scaled segments' muscles keep MoBL's normalised lengths at qpos0 (their length ranges
+    × the ratio of their path lengths, ``_rescale_length_ranges``)."""
+    from exo_gym.myoarm.compose import myoarm_spec
+
+    sm, chain = compose_myoarm("exo_arm.xml", fit_to_exo=True)
+    ref = myoarm_spec().compile()
+    d, dr = mujoco.MjData(sm.model), mujoco.MjData(ref)
+    mujoco.mj_forward(sm.model, d)
+    mujoco.mj_forward(ref, dr)
+    mus = chain.muscles
+    lr, lr0 = sm.model.actuator_lengthrange[mus], ref.actuator_lengthrange
+    norm = (d.actuator_length[mus] - lr[:, 0]) / (lr[:, 1] - lr[:, 0])
+    norm0 = (dr.actuator_length - lr0[:, 0]) / (lr0[:, 1] - lr0[:, 0])
+    np.testing.assert_allclose(norm, norm0, atol=1e-9)
+    assert np.max(np.abs(d.actuator_length[mus] / dr.actuator_length - 1.0)) > 0.01  # the paths did lengthen

@@ -2,8 +2,8 @@
 arm (``myo-sim``'s ``myoarm_r``: the MoBL upper-extremity model of Holzbaur et al. 2005, 63 muscles on a passive
 torso scaffold), composed with ``mujoco.MjSpec`` (docs/design.md, "The muscled wearer (myoarm)").
 
-``compose_myoarm(exo_xml)`` builds the arm's spec with myo-sim's own builder, makes it cheap to simulate and
-attaches it beside the exo:
+``compose_myoarm(exo_xml, fit_to_exo=False)`` builds the arm's spec with myo-sim's own builder, makes it cheap to
+simulate and attaches it beside the exo:
 
 - the fingers and thumb are rigid (their 20 joints deleted: the hand holds the handle as one body; the finger
   muscles still cross the wrist, their moment arms at the wrist are kept);
@@ -15,6 +15,12 @@ attaches it beside the exo:
   rows of joints sitting at the end of their range in the zero pose would only add constraint rows);
 - the person is turned to face +x (MoBL: −y after myo-sim's scaffold) and placed so that the glenohumeral centre
   (the ``humerus_r`` origin) is the exo's first joint anchor in the zero pose;
+- only with ``fit_to_exo`` (the wearer's option of that name; off by default, the ExoArm ids' MoBL keeps its own
+  segment lengths): the upper arm and the forearm scaled lengthwise to the exo's links (``segment_scales``,
+  within ×0.9–1.1: for exo_arm.xml × 1.032 and × 1.066, MoBL's 0.291 m upper arm to the exo's 0.300 m and its
+  elbow-to-grip reach to the exo's elbow-to-handle 0.355 m): the bones' frames' contents scaled, the muscles'
+  length ranges with their paths (``_rescale_length_ranges``), so that the person fits the exo at strap-in without
+  a gap (with the wearer's strap-in that slides the sites, ``MyoChain.slide_axes``);
 - three sites where the exo holds the arm: ``human_upper_arm_cuff`` on the humerus and ``human_forearm_cuff`` on
   the radius (on each segment's axis, at the exo cuffs' distances from the shoulder and the elbow), ``human_grip``
   in the palm; strap-in re-places them onto the exo's sites (``exo_gym.strapped.strap_in.place_human_sites``).
@@ -29,7 +35,7 @@ from __future__ import annotations
 
 import functools
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -72,6 +78,19 @@ SITE_BODIES = {"upper_arm_cuff": "humerus_r", "forearm_cuff": "radius_r", "handl
 #: middle of an adult palm (metacarpal length ≈ 0.065 m plus the carpals).
 CUFF_DISTANCE = {"upper_arm_cuff": 0.19, "forearm_cuff": 0.21, "handle": 0.08}
 MYO_ROOT_BODY = "human_Full Body"
+#: The person's segments scaled to the exo's links (``_scale_segments``): the bodies whose frames' contents (child
+#: bodies, sites, geoms, joints, CoM; the bone meshes) are scaled by each factor, and the bones that span them.
+SCALED_BODIES = {"upper_arm": ("humerus_r",), "forearm": ("ulna_r", "radius_r")}
+SEGMENT_ENDS = {"upper_arm": ("humerus_r", "ulna_r"), "forearm": ("ulna_r", "lunate_r")}
+SLIDE_LIMIT = {"upper_arm_cuff": 0.05, "forearm_cuff": 0.05, "handle": 0.01}
+"""m: how far from its nominal place (``CUFF_DISTANCE``) the strap-in may put each person's site along its axis: a
+cuff anywhere within 5 cm along its segment (where the exo's cuff lands when it is donned), the handle bar up to
+1 cm deeper in the palm or further into the fingers (the nominal 0.08 m past the wrist centre is at MoBL's
+metacarpal heads, 0.08 m past the lunate)."""
+SEGMENT_SCALE_RANGE = (0.9, 1.1)
+"""The person's segment-length factors stay within the torque-driven wearer's range (``segment_length_scale``, ×
+de Leva 1996's mean): MoBL (Holzbaur et al. 2005, a 50th-percentile man) scaled to the exo's links is a person of
+that size, and an exo whose links ask for more is fitted as far as this range goes."""
 
 
 def myo_sim_problem() -> str | None:
@@ -122,6 +141,11 @@ class MyoChain:
     root_body: int  # the scaffold's root body (misalignment moves it)
     elbow_body: int  # the ulna (the elbow misalignment moves it)
     neutral: np.ndarray  # (7,) the coordinates of the exo's zero pose (arm hanging, palm facing the body)
+    scale: dict[str, float] | None = None  # the segment-length factors (``segment_scales``; 1.0: MoBL's own)
+    # (nc, 3) the sites' free axes in their bodies' frames (``_slide_axes``), (nc,) m how far along them
+    # (``SLIDE_LIMIT``): only with ``fit_to_exo``, else None (the strap-in holds every site where it is on the bone)
+    slide_axes: np.ndarray | None = None
+    slide_limits: np.ndarray | None = None
 
     def full(self, q7: np.ndarray) -> np.ndarray:
         """(nh,) every human joint angle from the coordinates (the dependent ones by their equality)."""
@@ -142,8 +166,11 @@ class MyoChain:
         return T
 
 
-def compose_myoarm(exo_xml: str) -> tuple[StrappedModel, MyoChain]:
+def compose_myoarm(exo_xml: str, fit_to_exo: bool = False) -> tuple[StrappedModel, MyoChain]:
     """Compose ``exo_xml`` (a bare name: exo_gym/assets) with MyoSuite's right arm (see the module docstring).
+    ``fit_to_exo``: the upper arm and forearm scaled to the exo's links (``segment_scales``) and the chain's slide
+    axes set (``MyoChain.slide_axes``); False (the default): MoBL's own segment lengths (every ``scale`` 1.0) and no
+    slides, the composition of the ExoArm ids' muscled wearer.
 
     Returns the composed model (a ``StrappedModel``: ``index`` as for the torque-driven wearer, with the person's
     seven coordinates as ``human_joints`` and the muscles as ``human_actuators``) and the ``MyoChain``. Raises
@@ -161,6 +188,8 @@ def compose_myoarm(exo_xml: str) -> tuple[StrappedModel, MyoChain]:
     anchor = _shoulder_anchor(exo_model)
 
     human = myoarm_spec()
+    scale = segment_scales(exo_model) if fit_to_exo else dict.fromkeys(SCALED_BODIES, 1.0)
+    _scale_segments(human, scale)
     # the fingers rigid, no contacts, the girdle's limits off (held by the equalities)
     for j in list(human.joints):
         if j.name.startswith(FINGER_JOINT_PREFIXES):
@@ -184,9 +213,106 @@ def compose_myoarm(exo_xml: str) -> tuple[StrappedModel, MyoChain]:
         warnings.simplefilter("ignore", UserWarning)
         spec.attach(human, frame=frame, prefix=MYO_PREFIX)
     model = spec.compile()
+    _rescale_length_ranges(model, spec, scale)
     _place(model, spec, frame, anchor)
     index, chain = _index(model, arm, present)
+    axes, limits = None, None
+    if fit_to_exo:
+        axes, limits = _slide_axes(model, index), np.array([SLIDE_LIMIT[c] for c in index.couplings])
+    chain = replace(chain, scale=scale, slide_axes=axes, slide_limits=limits)
     return StrappedModel(model=model, spec=spec, index=index, exo_spec=arm, source=source, bundled=bundled), chain
+
+
+@functools.lru_cache(maxsize=1)
+def _mobl_geometry() -> tuple[dict[str, float], np.ndarray]:
+    """MoBL's segment lengths as myo-sim builds it (m: glenohumeral centre to the elbow axis's ``ulna_r`` origin,
+    that to the wrist's ``lunate_r`` origin) and its muscles' lengths at qpos0 (the unscaled arm's, for
+    ``_rescale_length_ranges``)."""
+    m = myoarm_spec().compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    lengths = {
+        seg: float(np.linalg.norm(d.xpos[m.body(b).id] - d.xpos[m.body(a).id])) for seg, (a, b) in SEGMENT_ENDS.items()
+    }
+    muscles = [a for a in range(m.nu) if int(m.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_MUSCLE)]
+    return lengths, d.actuator_length[muscles].copy()
+
+
+def segment_scales(exo_model: mujoco.MjModel) -> dict[str, float]:
+    """The factors that give MoBL's upper arm and forearm the exo's link lengths (its shoulder anchor to the elbow
+    joint's, that to the wrist's: the anchors of its joints 0, 3 and 5 in the zero pose), clipped to
+    ``SEGMENT_SCALE_RANGE``; 1 for an exo without those joints. ExoArm (exo_arm.xml): 0.300 and 0.265 m against
+    MoBL's 0.291 and 0.258 m."""
+    mobl, _ = _mobl_geometry()
+    if exo_model.njnt < 6:
+        return {seg: 1.0 for seg in SCALED_BODIES}
+    d = mujoco.MjData(exo_model)
+    mujoco.mj_kinematics(exo_model, d)
+    a = d.xanchor
+    handle = d.site_xpos[mujoco.mj_name2id(exo_model, mujoco.mjtObj.mjOBJ_SITE, "handle")]
+    exo = {
+        "upper_arm": float(np.linalg.norm(a[3] - a[0])),
+        "forearm": float(np.linalg.norm(handle - a[3])) - CUFF_DISTANCE["handle"],
+    }
+    lo, hi = SEGMENT_SCALE_RANGE
+    return {seg: float(np.clip(exo[seg] / mobl[seg], lo, hi)) for seg in SCALED_BODIES}
+
+
+def _scale_segments(human: mujoco.MjSpec, scale: dict[str, float]) -> None:
+    """Scale the person's upper arm and forearm lengthwise by ``scale`` (their bones uniformly: in each body of
+    ``SCALED_BODIES`` every child body's, site's, geom's and joint's position, the CoM, and the bone mesh; the
+    masses and the wrapping surfaces' sizes as MoBL has them). The muscles' paths scale with their attachment sites
+    and wrapping geoms (their operating lengths by ``_rescale_length_ranges``)."""
+    for seg, bodies in SCALED_BODIES.items():
+        f = scale[seg]
+        if f == 1.0:
+            continue
+        for name in bodies:
+            b = human.body(name)
+            for child in b.bodies:
+                child.pos = list(f * np.asarray(child.pos))
+            for el in (*b.sites, *b.joints):
+                el.pos = list(f * np.asarray(el.pos))
+            for g in b.geoms:
+                g.pos = list(f * np.asarray(g.pos))
+                if int(g.type) == int(mujoco.mjtGeom.mjGEOM_MESH) and g.meshname:
+                    mesh = human.mesh(g.meshname)
+                    mesh.scale = list(f * np.asarray(mesh.scale))
+            b.ipos = list(f * np.asarray(b.ipos))
+
+
+def _rescale_length_ranges(model: mujoco.MjModel, spec: mujoco.MjSpec, scale: dict[str, float]) -> None:
+    """Each muscle's length range (myo-sim gives them explicitly) × the ratio of its path length at qpos0 in the
+    scaled arm to the unscaled one: a muscle of a longer bone works over a proportionally longer range, at the same
+    normalised lengths (MuJoCo's L0 = (range of lengths) / (range of normalised lengths)). Nothing if unscaled."""
+    if all(f == 1.0 for f in scale.values()):
+        return
+    _, unscaled = _mobl_geometry()
+    d = mujoco.MjData(model)
+    mujoco.mj_forward(model, d)
+    muscles = [a for a in range(model.nu) if int(model.actuator_dyntype[a]) == int(mujoco.mjtDyn.mjDYN_MUSCLE)]
+    ratio = d.actuator_length[muscles] / unscaled
+    model.actuator_lengthrange[muscles] *= ratio[:, None]
+    for a, r in zip(muscles, ratio, strict=True):
+        act = spec.actuator(model.actuator(a).name)
+        act.lengthrange = list(r * np.asarray(act.lengthrange))
+
+
+def _slide_axes(model: mujoco.MjModel, index: StrappedIndex) -> np.ndarray:
+    """(nc, 3): each coupling's segment axis in its person's site's body frame (the glenohumeral centre to the
+    elbow's ``ulna_r`` origin for the upper-arm cuff, that to the wrist's ``lunate_r`` for the forearm cuff and the
+    grip: the hand continues the forearm in the zero pose), along which the strap-in may move the site
+    (``SLIDE_LIMIT``, ``exo_gym.myoarm.wearer.myo_ik``)."""
+    d = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, d)
+    out = np.zeros((len(index.couplings), 3))
+    for c, name in enumerate(index.couplings):
+        seg = COUPLING_SEGMENT[name]
+        a, b = (model.body(MYO_PREFIX + n).id for n in SEGMENT_ENDS["upper_arm" if seg == "upper_arm" else "forearm"])
+        u = d.xpos[b] - d.xpos[a]
+        body = int(model.site_bodyid[index.human_sites[c]])
+        out[c] = d.xmat[body].reshape(3, 3).T @ (u / np.linalg.norm(u))
+    return out
 
 
 def _place(model: mujoco.MjModel, spec: mujoco.MjSpec, frame: mujoco.MjsFrame, anchor: np.ndarray) -> None:

@@ -10,6 +10,18 @@ tremor and noise, or nothing (``relaxed``) or only the stretch-velocity resistan
 optimisation (``exo_gym.myoarm.static_opt``) turns that torque into muscle activations, written as the muscles'
 excitation (``ctrl``); MuJoCo's activation dynamics (time constants 10 ms up, 40 ms down) lie in between.
 
+Strap-in (``_strap_in``): by default (the ExoArm ids' muscled wearer) MoBL keeps its own segment lengths and a
+damped least-squares IK of the seven coordinates puts the person's sites as close as it can to the exo's; what is
+left is the strap gap (``strap_gap``: 10.8–47.0 mm on seeds 0–19, tests/test_myoarm.py), then every site is
+placed on the exo's. The option ``fit_to_exo`` (``human_options={"wearer": "myoarm", "fit_to_exo": True}``) fits
+the person to the exo instead: the upper arm and forearm scaled to the exo's links
+(``exo_gym.myoarm.compose.segment_scales``), the exo fitted at the person's shoulder in the start posture (their
+glenohumeral centre, which MoBL's shoulder girdle moves by centimetres with the elevation, put at the exo's plus
+the drawn misalignment by shifting the whole person), the cuffs strapped wherever the exo's cuffs land along the
+segments (within 5 cm) and the bar held up to 1 cm deeper or shallower in the hand (``myo_ik``'s ``slide``): a
+strap gap of 0.0–1.1 mm on the same seeds. The couplings that can let go
+(``exo_gym.strapped.coupling.CouplingLaw``) run by the Python couplings.
+
 The intended motion: the intent's handle trajectory turned into the exo's joint motion by the exo's CLIK (as for
 the torque-driven wearer), then into the person's coordinates by the inverse kinematics of their own arm that keeps
 every coupling at rest (``myo_ik``): the person intends the motion the exo is asked to make, in their own joints.
@@ -37,7 +49,7 @@ from exo_gym.myoarm.static_opt import (
 )
 from exo_gym.strapped.coupling import rotation_log
 from exo_gym.strapped.motor import MotorParams
-from exo_gym.strapped.params import StrappedParams
+from exo_gym.strapped.params import StrappedParams, coupling_law
 from exo_gym.strapped.strap_in import place_human_sites
 from exo_gym.strapped.wearer import StrappedConfig, clik_table, hermite
 from exo_gym.wearers.base import CAP_FRACTION
@@ -69,6 +81,13 @@ UNUSED_OPTIONS = (
 MYO_IK_DT = 0.05
 IK_ITERATIONS = 100
 IK_ROT_WEIGHT = 0.1
+FIT_OPTION = "fit_to_exo"
+"""The ``human_options`` key (bool, default False) of the person fitted to the exo (``MyoArmWearer.fit_to_exo``)."""
+FIT_ROUNDS = 6
+"""Rounds of the strap-in's IK and shift of the person that put their glenohumeral centre at the exo's
+(``fit_to_exo`` only)."""
+FIT_TOL = 1e-4
+"""m: the shift below which the fit has converged."""
 MUSCLE_RESIDUAL_CAP = 1e-3
 """N·m: a torque the muscles cannot make (``muscle_residual``) above this puts them at their cap."""
 MYOARM_PYTHON_PATH = (
@@ -85,10 +104,24 @@ def _kernels() -> ModuleType:
     return static_opt_kernel
 
 
+def myoarm_fit_to_exo(options: Mapping[str, Any] | None) -> bool:
+    """The option ``fit_to_exo`` (``FIT_OPTION``; default False): True scales MoBL's upper arm and forearm to the
+    exo's links (``compose_myoarm``'s ``fit_to_exo``) and straps in with the shoulder fit and the sliding sites
+    (``MyoArmWearer._strap_in``); False keeps MoBL's own segment lengths and the plain IK strap-in. A non-bool is a
+    ValueError."""
+    value = (options or {}).get(FIT_OPTION, False)
+    if not isinstance(value, bool | np.bool_):
+        raise ValueError(f"human_options {FIT_OPTION!r} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def myoarm_config(options: Mapping[str, Any] | None) -> StrappedConfig:
     """The myoarm wearer's options: those of the torque-driven wearer (``StrappedConfig.from_options``) but the
-    body and strength ranges, which MoBL's model fixes (a ValueError names them)."""
+    body and strength ranges, which MoBL's model fixes (a ValueError names them), plus ``fit_to_exo``
+    (``myoarm_fit_to_exo``; checked there, not part of the ``StrappedConfig``)."""
     opts = dict(options or {})
+    myoarm_fit_to_exo(opts)
+    opts.pop(FIT_OPTION, None)
     unused = sorted(set(opts) & set(UNUSED_OPTIONS))
     if unused:
         raise ValueError(
@@ -110,12 +143,17 @@ def myo_ik(  # noqa: PLR0913  # the IK problem: model/data, the chain, the site 
     orient_last: bool,
     iterations: int = IK_ITERATIONS,
     tol: float = 1e-6,
+    slide: np.ndarray | None = None,
+    slide_limit: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """Damped least squares (``controllers.dls.dls_step``) on the person's seven coordinates (the girdle's joints
     by their equalities) putting the person's sites on the exo's (positions; with ``orient_last`` also the last
     pair's orientation, weighted by ``IK_ROT_WEIGHT``), the exo at its current ``data.qpos``, until a step changes
-    no coordinate by ``tol`` (rad). Returns (coordinates, worst position gap in m); ``data.qpos`` of the person is
-    left at them (kinematics current)."""
+    no coordinate by ``tol`` (rad). ``slide`` (nc, 3): per pair an axis in the person's site's body frame along
+    which the site is free up to ``slide_limit`` (nc,) m (a cuff strapped wherever the exo's cuff lands along the
+    segment, the bar held deeper in the palm or further in the fingers: only the error across the axis and the
+    along-axis part beyond the limit count, and the gap is that part; a zero row: the whole error). Returns
+    (coordinates, worst position gap in m); ``data.qpos`` of the person is left at them (kinematics current)."""
     q = np.clip(np.asarray(q0, dtype=float), lower, upper)
     nc = len(exo_sites)
     rows = 3 * nc + (3 if orient_last else 0)
@@ -127,10 +165,17 @@ def myo_ik(  # noqa: PLR0913  # the IK problem: model/data, the chain, the site 
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         T = chain.map_matrix(q)
-        for c, (se, sh) in enumerate(zip(exo_sites, human_sites, strict=True)):
-            err[3 * c : 3 * c + 3] = data.site_xpos[se] - data.site_xpos[sh]
+        gaps = data.site_xpos[exo_sites] - data.site_xpos[human_sites]
+        if slide is not None:
+            P, over, Pj = _free_slide(data, model.site_bodyid[human_sites], slide, slide_limit, gaps)
+        for c, sh in enumerate(human_sites):
             mujoco.mj_jacSite(model, data, jacp, jacr, int(sh))
-            J[3 * c : 3 * c + 3] = jacp[:, chain.dofs] @ T
+            if slide is None:  # the whole error
+                err[3 * c : 3 * c + 3] = gaps[c]
+                J[3 * c : 3 * c + 3] = jacp[:, chain.dofs] @ T
+            else:
+                err[3 * c : 3 * c + 3] = P[c] @ gaps[c] + over[c]
+                J[3 * c : 3 * c + 3] = Pj[c] @ jacp[:, chain.dofs] @ T
         if orient_last:
             R_e = data.site_xmat[exo_sites[-1]].reshape(3, 3)
             R_h = data.site_xmat[human_sites[-1]].reshape(3, 3)
@@ -143,7 +188,27 @@ def myo_ik(  # noqa: PLR0913  # the IK problem: model/data, the chain, the site 
     data.qpos[chain.qpos] = chain.full(q)
     mujoco.mj_kinematics(model, data)
     gaps = data.site_xpos[exo_sites] - data.site_xpos[human_sites]
+    if slide is not None:
+        P, over, _ = _free_slide(data, model.site_bodyid[human_sites], slide, slide_limit, gaps)
+        gaps = np.einsum("cij,cj->ci", P, gaps) + over
     return q, float(np.max(np.linalg.norm(gaps, axis=1)))
+
+
+def _free_slide(
+    data: mujoco.MjData, bodies: np.ndarray, slide: np.ndarray, limit: np.ndarray | None, gaps: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For ``myo_ik``'s slides: (nc, 3, 3) the projections I − a aᵀ that drop each pair's along-axis error (a the
+    world axis: the body's frame times the ``slide`` row; a zero row gives I), (nc, 3) the along-axis error beyond
+    ``limit`` (what still counts of it), and (nc, 3, 3) the error's Jacobian's projection (I − a aᵀ within the
+    limit, I beyond it)."""
+    a = np.einsum("cij,cj->ci", data.xmat[bodies].reshape(-1, 3, 3), slide)
+    along = np.einsum("ci,ci->c", a, gaps)
+    lim = np.full(len(a), np.inf) if limit is None else np.asarray(limit, dtype=float)
+    P = np.eye(3)[None] - a[:, :, None] * a[:, None, :]
+    beyond = np.abs(along) > lim
+    over = (np.sign(along) * np.maximum(np.abs(along) - lim, 0.0))[:, None] * a
+    Pj = np.where(beyond[:, None, None], np.eye(3)[None], P)
+    return P, over, Pj
 
 
 class MyoArmWearer(CoupledWearer):
@@ -156,19 +221,27 @@ class MyoArmWearer(CoupledWearer):
     (``exo_gym.myoarm.static_opt_kernel``: one compiled call per step for the moments, the muscles' gain and bias
     and the active-set solver, one per substep for the couplings' wrenches, ``mj_applyFT`` and the step's
     records); False: the Python references (``static_opt``, ``CoupledWearer.substep``), which the tests hold the
-    twins to. Without MuJoCo's C API (``exo_gym.compiled.mujoco_capi.capi_problem``) the couplings run in Python."""
+    twins to. Without MuJoCo's C API (``exo_gym.compiled.mujoco_capi.capi_problem``) the couplings run in Python.
+
+    ``fit_to_exo`` (``human_options`` key, default False; ``myoarm_fit_to_exo``): MoBL's upper arm and forearm
+    scaled to the exo's links and the strap-in's shoulder fit and sliding sites (see the module docstring); off,
+    MoBL's own segment lengths and the plain IK strap-in."""
 
     name = "myoarm"
     python_only_reason = MYOARM_PYTHON_PATH
     use_kernels = True
+    fit_to_exo = False  # the option of that name (``configure``): MoBL fitted to the exo's links at strap-in
 
     def configure(self, options: Mapping[str, Any]) -> StrappedConfig:
+        """``myoarm_config``; sets ``fit_to_exo`` (``myoarm_fit_to_exo``), which ``compose`` and ``_strap_in`` use."""
+        self.fit_to_exo = myoarm_fit_to_exo(options)
         return myoarm_config(options)
 
     def compose(self, path: str) -> mujoco.MjModel:
+        """``compose_myoarm`` of the exo at ``path``, MoBL scaled to the exo's links only with ``fit_to_exo``."""
         from exo_gym.myoarm.compose import compose_myoarm
 
-        self.strapped, self.chain = compose_myoarm(path)
+        self.strapped, self.chain = compose_myoarm(path, fit_to_exo=self.fit_to_exo)
         return self.strapped.model
 
     def attach(self, env: Any) -> None:
@@ -188,6 +261,8 @@ class MyoArmWearer(CoupledWearer):
         self.last = Activations(np.zeros(len(chain.muscles)), np.zeros(7), 0, True)
         self.tau_desired = np.zeros(7)
         self.strap_gap = 0.0
+        self._shoulder_offset = np.zeros(3)
+        self.fit_shift = np.zeros(3)
         self._kernel_tables(m)
 
     def _kernel_tables(self, m: mujoco.MjModel) -> None:
@@ -230,6 +305,7 @@ class MyoArmWearer(CoupledWearer):
         """MoBL's body as it is; the shoulder and elbow centres moved by the drawn misalignment."""
         m, ch = self.model, self.chain
         m.body_pos[ch.root_body] = self._root_pos + p.shoulder_offset
+        self._shoulder_offset = p.shoulder_offset.copy()
         m.body_pos[ch.elbow_body] = self._elbow_pos + self._humerus_rot.T @ (p.elbow_offset - p.shoulder_offset)
         mujoco.mj_setConst(m, self._scratch)
 
@@ -237,6 +313,8 @@ class MyoArmWearer(CoupledWearer):
         self.stiffness = motor.stiffness[EXO_TO_MYO]
         self.damping = motor.damping[EXO_TO_MYO]
         self.spastic_gain = motor.spastic_gain[EXO_TO_MYO]
+        # the couplings that can let go (None: off); MoBL's muscles are a nominal man's, so is the grip
+        self.law = coupling_law(p, self.index, 1.0)
 
     def _joint_order(self, table: np.ndarray) -> np.ndarray:
         return table[:, EXO_TO_MYO]
@@ -276,10 +354,42 @@ class MyoArmWearer(CoupledWearer):
         data.qpos[idx.exo_qpos] = q_exo
         data.qvel[:] = 0.0
         mujoco.mj_kinematics(m, data)
-        guess = self._start_guess(data, q_exo)
-        q_h, self.strap_gap = myo_ik(
-            m, data, self.chain, idx.exo_sites, idx.human_sites, guess, self.lower, self.upper, orient_last=False
-        )
+        q_h = self._start_guess(data, q_exo)
+        if not self.fit_to_exo:  # MoBL as built: the IK alone, every site held where it is on its bone
+            q_h, self.strap_gap = myo_ik(
+                m, data, self.chain, idx.exo_sites, idx.human_sites, q_h, self.lower, self.upper, orient_last=False
+            )
+            place_human_sites(m, data, idx)
+            mujoco.mj_forward(m, data)
+            return q_h
+        # fit_to_exo: the exo is fitted in the start posture: the person's glenohumeral centre, which the shoulder
+        # girdle moves by centimetres with the elevation (MoBL's rhythm), is put at the exo's shoulder centre plus the
+        # drawn offset (``FIT_ROUNDS`` rounds of the IK and a shift of the whole person); the cuffs are strapped
+        # wherever the exo's cuffs land along the segments (``MyoChain.slide_axes``); the gap is what remains across
+        # them and at the grip
+        root, gh = self.chain.root_body, idx.human_bodies["upper_arm"]
+        target = data.xanchor[0] + self._shoulder_offset
+        for _ in range(FIT_ROUNDS):
+            q_h, self.strap_gap = myo_ik(
+                m,
+                data,
+                self.chain,
+                idx.exo_sites,
+                idx.human_sites,
+                q_h,
+                self.lower,
+                self.upper,
+                orient_last=False,
+                slide=self.chain.slide_axes,
+                slide_limit=self.chain.slide_limits,
+            )
+            shift = target - data.xpos[gh]
+            if np.max(np.abs(shift)) < FIT_TOL:
+                break
+            m.body_pos[root] += shift
+            mujoco.mj_kinematics(m, data)
+        mujoco.mj_setConst(m, self._scratch)
+        self.fit_shift = m.body_pos[root] - self._root_pos - self._shoulder_offset
         place_human_sites(m, data, idx)
         mujoco.mj_forward(m, data)
         return q_h
@@ -413,7 +523,7 @@ class MyoArmWearer(CoupledWearer):
         """``CoupledWearer.substep`` (the muscles' excitations, the couplings into ``qfrc_applied``, the records)
         with the couplings by their numba twin (``static_opt_kernel.apply_couplings_into``: one call) where
         ``use_kernels`` and MuJoCo's C API allow, else the Python reference."""
-        if not self.use_kernels or self._apply_ft is None:
+        if not self.use_kernels or self._apply_ft is None or self.law is not None:  # the kernel's are linear
             return super().substep(k, data, pos, quat, rec)
         self.drive(k, data)
         m, kernels = self.model, _kernels()
@@ -460,4 +570,7 @@ class MyoArmWearer(CoupledWearer):
         return {"muscles": self.n_muscles, "arm_mass_kg": float(self.model.body_subtreemass[self._moving_root])}
 
     def _strap_summary(self) -> dict[str, Any]:
-        return {"strap_gap_mm": 1e3 * self.strap_gap}
+        """The strap gap (mm); with ``fit_to_exo`` also the shoulder fit's shift of the person (mm, world frame)."""
+        if not self.fit_to_exo:
+            return {"strap_gap_mm": 1e3 * self.strap_gap}
+        return {"strap_gap_mm": 1e3 * self.strap_gap, "fit_shift_mm": (1e3 * self.fit_shift).tolist()}
