@@ -85,7 +85,7 @@ def test_sag_names_the_controllers_it_takes(cwd, capsys) -> None:
     _check(
         ["sag", "--controllers", "nope"],
         "exo-gym sag: error: argument --controllers: invalid choice: 'nope' (choose from 'vdc-nal', "
-        "'vdc-nal-robust', 'vdc-projection', 'vdc-fixed', 'computed-torque', 'pd-gravity')",
+        "'vdc-nal-robust', 'vdc-projection', 'vdc-fixed', 'vdc-nal-fc', 'computed-torque', 'pd-gravity')",
         cwd,
         capsys,
     )
