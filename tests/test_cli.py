@@ -308,7 +308,10 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     )
     (dm,) = [_parse(x) for x in steps["delay_margin_v2"]]
     rows = json.loads((res / "delay_margin_v2" / "results.json").read_text())["rows"]
-    assert all(r["max_delay"] == dm.max_delay and len(r["seeds"]) == dm.episodes for r in rows.values())
+    assert all(
+        r["max_delay"] == dm.max_delay and len(r["seeds"]) == dm.episodes and r["duration_s"] == dm.duration
+        for r in rows.values()
+    )
     assert {
         f"{json.loads(Path(f).read_text())['wearable_point']['controller']} (wearable point)" for f in dm.points
     } <= set(rows)

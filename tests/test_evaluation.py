@@ -119,19 +119,21 @@ def test_console_table_has_the_readme_columns(capsys):
     """The console table and the README's are built from one column list: every README cell of a row is on the
     console's line of that row, and the console adds ms/step."""
     from exo_gym.experiments.readme_tables import controller_table
-    from exo_gym.experiments.reporting import CONTROLLER_COLUMNS, print_table
+    from exo_gym.experiments.reporting import CONTROLLER_COLUMNS, controller_columns, print_table
 
     with open(os.path.join(ROOT, "results", "baseline", "results.json")) as f:
         results = {k: v for k, v in json.load(f).items() if k != "config"}
+    columns = controller_columns(results)  # CONTROLLER_COLUMNS and the wearer's columns every row has
+    assert set(CONTROLLER_COLUMNS) <= set(columns)
     header = controller_table(results)[0]
-    assert header == "| controller | " + " | ".join(h for h, _ in CONTROLLER_COLUMNS) + " |"
+    assert header == "| controller | " + " | ".join(h for h, _ in columns) + " |"
     assert "substeps at a torque limit" in header
     print_table(results, wide=True)
     out = capsys.readouterr().out
     assert "ms/step" in out
     for name, r in results.items():
         (line,) = [ln for ln in out.splitlines() if f" {name} " in ln]
-        for _, cell in CONTROLLER_COLUMNS:
+        for _, cell in columns:
             assert cell(r) in line, (name, cell(r))
 
 

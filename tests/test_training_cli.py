@@ -220,10 +220,12 @@ def test_every_registered_id_has_its_hyperparameter_file() -> None:
 
     ids = sorted(k for k in gym.registry if k.startswith("ExoArm"))
     assert {"ExoArm-v0", "ExoArm-v1", "ExoArmResidual-v1", "ExoArm-v2"} <= set(ids)
+    leading = ("ExoArmTransparency", "ExoArmAssistance")  # no v0: a residual over a base, as ExoArmResidual-v0
     for env_id in ids:
         data, where = read_hyperparams_file(env_id)
         assert where == f"agents/hyperparams/{env_id}.yml"
-        assert data == read_hyperparams_file(env_id.rsplit("-", 1)[0] + "-v0")[0], env_id
+        name = env_id.rsplit("-", 1)[0]
+        assert data == read_hyperparams_file(("ExoArmResidual" if name in leading else name) + "-v0")[0], env_id
 
 
 def test_train_numbers_its_runs_like_every_command(tmp_path: Path) -> None:

@@ -144,8 +144,13 @@ def margin_text(m: dict[str, Any] | None, short: bool = False) -> str:
     )
 
 
-def margins_of_points(
-    points: list[str], out: str, max_delay: int = MAX_DELAY, episodes: int = EPISODES, fresh: bool = False
+def margins_of_points(  # noqa: PLR0913  # the points, the file and the margin's budget
+    points: list[str],
+    out: str,
+    max_delay: int = MAX_DELAY,
+    episodes: int = EPISODES,
+    fresh: bool = False,
+    duration: float = DURATION_S,
 ) -> dict[str, Any]:
     """The margin of every controller at its default (the paper's) gains and at every wearable point given
     (``exo-gym wearable``'s ``points/<family>.json``), saved to ``out`` as it goes; the rows already in ``out`` are
@@ -165,7 +170,7 @@ def margins_of_points(
     for label, name, kwargs in todo:
         if label in result["rows"]:
             continue
-        m = delay_margin(name, kwargs, max_delay, episodes)
+        m = delay_margin(name, kwargs, max_delay, episodes, duration)
         result["rows"][label] = m
         path.write_text(json.dumps(result, indent=2))
         print(f"{label}: delay margin {m['delay_margin_steps']} ms", flush=True)
@@ -181,7 +186,7 @@ def from_args(args: argparse.Namespace, p: argparse.ArgumentParser) -> int:
     if not 0 <= args.max_delay <= 100 or args.episodes < 1 or not 0 < args.duration <= 1000:
         p.error("--max-delay in 0…100, --episodes >= 1, --duration in (0, 1000]")
     if args.points is not None:
-        margins_of_points(args.points, args.out, args.max_delay, args.episodes, args.fresh)
+        margins_of_points(args.points, args.out, args.max_delay, args.episodes, args.fresh, args.duration)
         return 0
     print(
         json.dumps(
