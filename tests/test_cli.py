@@ -393,6 +393,9 @@ def test_the_results_recipe_is_the_committed_settings() -> None:
     from agents.results import HEADLINE_V2_BASE
 
     assert saved["points"]["best_family"] == HEADLINE_V2_BASE  # the v2 headline trains on the best wearable point
+    head2_keys = ("algo", "env", "timesteps", "episodes", "eval_freq", "seeds", "interaction_weight", "stop_when_flat")
+    head2, cfg = _assert_recorded(steps, "headline_v2", "headline_v2/results.json", head2_keys)
+    assert (head2.base_gains, head2.tuned) == (cfg["base_gains"], cfg["tuned"]) and cfg["env"] == "ExoArm-v2"
     (effort,) = [_parse(x) for x in steps["myoarm"]]
     cfg = json.loads((res / "myoarm" / "results.json").read_text())["config"]
     assert (effort.episodes, effort.duration, effort.seed) == (cfg["episodes"], cfg["duration"], cfg["seed"])

@@ -1163,15 +1163,39 @@ def answer_v2_section(data: dict[str, Any], source: str, results_dir: Path) -> l
         )
     agents = data["agents"]
     pos = data["residual_pos_rmse_mm"]
+    verdict = comp.get("pos_rmse_mm", {}).get("verdict")
+    force = comp.get("rms_interaction_force", {}).get("verdict")
+    short = (
+        "Yes"
+        if verdict == "better" and force != "worse"
+        else "No: not beyond what one encoder count resolves at the handle"
+        if verdict in ("equivalent", "inconclusive")
+        else "No"
+    )
+    shares = data.get("reward_shares") or {}
+    base, mine = shares.get(ref), [v for k, v in shares.items() if k.startswith("residual seed") and v]
+    own = (
+        f" Under their own reward the agents' mean return is {sum(v['return_mean'] for v in mine) / len(mine):.2f} "
+        f"against {base['return_mean']:.2f} for `{ref}` alone (zero residual), the action's cost "
+        f"{100 * sum(v['shares']['ctrl'] for v in mine) / len(mine):.0f} % of it: the agents did not learn to output "
+        "zero where zero was better."
+        if base
+        and mine
+        and "ctrl" in base["shares"]
+        and sum(v["return_mean"] for v in mine) / len(mine) < base["return_mean"]
+        else ""
+    )
     return [
-        f"**Does residual RL improve the best wearable classical controller on the exo as it is built?** On "
+        f"**Does residual RL improve the best wearable classical controller on the exo as it is built? {short}.** On "
         f"`{_residual_env(cfg)}` (drives with delay, bandwidth and friction; 17-bit encoders), {len(agents)} residual "
         f"{cfg['algo'].upper()} agents on `{ref}` ({rows[ref]['pos_rmse_mm_mean']:.3f} mm, "
         f"{rows[ref]['rms_interaction_force']:.1f} N on {cfg['episodes']} held-out episodes) reach "
         f"{pos['iqm']:.3f} mm (IQM, 95 % CI {pos['ci95'][0]:.3f} … {pos['ci95'][1]:.3f}). Agent − `{ref}` per "
         "episode, IQM over seeds × episodes with its 95 % interval, against the margin of practical equivalence: "
         + "; ".join(parts)
-        + f". From `{source}`; the whole table and the reward's shares: "
+        + "."
+        + own
+        + f" From `{source}`; the whole table and the reward's shares: "
         "[docs/results/hardware.md](docs/results/hardware.md).",
     ]
 
