@@ -300,3 +300,35 @@ def test_episode_with_twins_equals_episode_with_references(myo_env):
         assert i1 == i2
         np.testing.assert_allclose(o1, o2, rtol=0.0, atol=1e-9)
         np.testing.assert_allclose(a1, a2, rtol=0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("intent", ["follow", "lead", "reach", "random", "relaxed", "spastic"])
+def test_every_intent_with_twins_equals_the_references(intent: str) -> None:
+    """Over every motor intent of the muscled wearer (exo_gym.strapped.motor.MOTOR_INTENTS), 25 steps of one episode
+    with the numba twins and with the Python references: the same observations and activations within 1e-9 (the
+    twin's budget, ``TWIN_ATOL``), the same iterations of every static optimisation."""
+    pytest.importorskip("myo_sim")
+    import gymnasium as gym
+
+    import exo_gym  # noqa: F401
+
+    env = gym.make("ExoArmResidual-v1", human_options={"wearer": "myoarm", "intent": intent})
+    u = env.unwrapped
+
+    def run(use_kernels: bool) -> list:
+        u.wearer.use_kernels = use_kernels
+        env.reset(seed=7)
+        rng = np.random.default_rng(7)
+        out = []
+        for _ in range(25):
+            obs, *_ = env.step(rng.uniform(-0.5, 0.5, size=env.action_space.shape))
+            out.append((obs, u.wearer.activation(u.data), u.wearer.last.iterations))
+        return out
+
+    try:
+        for (o1, a1, i1), (o2, a2, i2) in zip(run(True), run(False), strict=True):
+            assert i1 == i2
+            np.testing.assert_allclose(o1, o2, rtol=0.0, atol=1e-9)
+            np.testing.assert_allclose(a1, a2, rtol=0.0, atol=1e-9)
+    finally:
+        env.close()
