@@ -370,23 +370,23 @@ class ExoArmEnv(SceneDecorations, InteractionSensing, PythonPath, CompiledPath, 
 
     def _reward(self, obs: np.ndarray, a: np.ndarray) -> tuple[float, dict[str, Any]]:
         """The reward (``exo_gym.reward``: every term declared once) and the step's ``info``."""
-        c, rec, d = self.config, self.record, self.data
+        c, rec = self.config, self.record
         reward, errors = reward_and_errors(
             obs, a, rec, self.obs_layout, c.reward_weights, (c.success_pos_threshold, c.success_ori_threshold)
         )
-        info: dict[str, Any] = errors  # the reward's terms and errors, then the step's own keys
-        info["human_wrench"] = rec.human_wrench.copy()
-        info["torque"] = rec.torque.copy()
-        info["low_level_torque"] = rec.low_level_torque.copy()
-        info["action_torque"] = a * self._action_scale
-        info["time"] = rec.nsub * c.dt
-        info["saturated"] = rec.saturated.copy()
-        info["saturated_substeps"] = rec.saturated_substeps
-        info["energy"] = rec.energy
+        return reward, self._step_info(errors, a)  # the reward's terms and errors, then the step's own keys
+
+    def _step_info(self, info: dict[str, Any], a: np.ndarray) -> dict[str, Any]:
+        """``info`` with the step's own keys, the hardware's and the wearer's added (every task's ``_reward``)."""
+        c, rec, d = self.config, self.record, self.data
+        info["human_wrench"], info["torque"] = rec.human_wrench.copy(), rec.torque.copy()
+        info["low_level_torque"], info["action_torque"] = rec.low_level_torque.copy(), a * self._action_scale
+        info["time"], info["saturated"] = rec.nsub * c.dt, rec.saturated.copy()
+        info["saturated_substeps"], info["energy"] = rec.saturated_substeps, rec.energy
         info["human_at_cap"] = self.wearer.at_cap(d, rec)
         self.exo_hardware.info(info)
         self.wearer.info(info, d, rec)
-        return reward, info
+        return info
 
     def reset_model(self) -> np.ndarray:
         rng = self.np_random

@@ -154,17 +154,7 @@ class ExoArmLeadingEnv(ExoArmEnv):
         reward, info_terms = leading_reward(self.task_name, quantities, self.leading_weights, self.settings)
         info: dict[str, Any] = dict(info_terms)
         info["leading"] = quantities
-        info["human_wrench"] = rec.human_wrench.copy()
-        info["torque"] = rec.torque.copy()
-        info["low_level_torque"] = rec.low_level_torque.copy()
-        info["action_torque"] = a * self._action_scale
-        info["time"] = rec.nsub * c.dt
-        info["saturated"] = rec.saturated.copy()
-        info["saturated_substeps"] = rec.saturated_substeps
-        info["energy"] = rec.energy
-        info["human_at_cap"] = self.wearer.at_cap(d, rec)
-        self.exo_hardware.info(info)
-        self.wearer.info(info, d, rec)
+        self._step_info(info, a)
         self._metric_steps.append(quantities)
         if rec.nsub >= c.n_episode_substeps:
             info["episode_metrics"] = self.episode_metrics()
