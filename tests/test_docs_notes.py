@@ -138,12 +138,16 @@ def test_every_block_has_one_home_and_every_result_a_block() -> None:
 
 
 def test_the_readme_is_short_and_the_prose_wrapped() -> None:
-    """README ≤ 300 lines with the example, the env ids and wearers, one results table and the commands; every prose
-    line of the README and the docs pages (not design.md) ≤ 120 characters (table rows, code and images excepted)."""
+    """README ≤ 300 lines with the example, the env ids and wearers, one results table, the v2 answer and the
+    commands; every prose line of the README and the docs pages (not design.md) ≤ 120 characters (table rows, code
+    and images excepted)."""
     readme = (ROOT / "README.md").read_text()
     assert len(readme.splitlines()) <= 300
     blocks = set(re.findall(r"<!-- BEGIN:(\S+) -->", readme))
-    assert blocks == {"example", "env_ids", "wearers", "summary", "commands"}, blocks  # one results table: summary
+    # one results table (summary) and the answer on the exo as it is built (answer_v2: a paragraph, no table)
+    assert blocks == {"example", "env_ids", "wearers", "summary", "commands", "answer_v2"}, blocks
+    answer = readme.split("<!-- BEGIN:answer_v2 -->")[1].split("<!-- END:answer_v2 -->")[0]
+    assert "Does residual RL improve" in answer and not any(ln.startswith("|") for ln in answer.splitlines())
     for page in _pages():
         if page.name == "design.md":
             continue
